@@ -12,7 +12,7 @@ any float dtype are accepted.
 Details the document leaves open are resolved by the simplest reading; each one is spelled out in
 the docstring of the function concerned (search for "Interpretation").  The main ones:
 
-* "within r" / "distance <= r" is evaluated as ``sum((p - s)**2) <= r*r`` in float64.
+* "within r" / "distance <= r" is evaluated as ``dx*dx + dy*dy + dz*dz <= r*r`` in float64 (left to right).
 * Möller–Trumbore: a triangle is missed when its determinant is exactly 0; barycentric bounds are
   inclusive (u >= 0, v >= 0, u + v <= 1); a hit needs 1e-9 < t <= max_depth; equal t on several
   triangles -> the lowest (mesh, triangle) index wins.
@@ -391,7 +391,7 @@ def voxelize(
 def _sqdist_to(points: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Squared distances (N,) from every point (N, 3) to q (3,), as sum of squared differences."""
     d = points - q[None, :]
-    return np.einsum("ij,ij->i", d, d)
+    return d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2]
 
 
 def _lowest_view(mask: int) -> int:
@@ -414,8 +414,8 @@ def estimate_normals(
     Normal = eigenvector (``numpy.linalg.eigh``) of the smallest eigenvalue of
     ``sum (q - qbar)(q - qbar)^T``; flipped iff ``n . (eye_c - p) < 0`` with c the lowest set bit
     of the point's view mask.
-    Interpretation: a point with an empty view mask is not flipped (its sign is then whatever
-    eigh returns, i.e. implementation-defined).
+    Interpretation: a point whose view mask is empty, or whose lowest view has no camera
+    position, is rejected with ``ValueError`` (as is k < 3), since its orientation is undefined.
     """
     p = _f64(points).reshape(-1, 3)
     n = len(p)
@@ -423,13 +423,21 @@ def estimate_normals(
         raise ValueError("a cloud needs at least 3 points")
     vm = np.asarray(view_mask).reshape(-1)
     cams = _f64(camera_positions).reshape(-1, 3)
+    if int(k) < 3:
+        raise ValueError("k must be >= 3")
+    if len(vm) != n:
+        raise ValueError("view_mask must have one entry per point")
+    lowest = [_lowest_view(m) for m in vm]
+    bad = [i for i, c in enumerate(lowest) if c < 0 or c >= len(cams)]
+    if bad:
+        raise ValueError(f"point {bad[0]} has view mask {int(vm[bad[0]])} but {len(cams)} camera(s)")
     kk = min(int(k), n)
     normals = np.empty((n, 3))
     chunk = 256
     for s0 in range(0, n, chunk):
         blk = p[s0 : s0 + chunk]
         diff = blk[:, None, :] - p[None, :, :]
-        d2 = np.einsum("ijk,ijk->ij", diff, diff)
+        d2 = diff[..., 0] * diff[..., 0] + diff[..., 1] * diff[..., 1] + diff[..., 2] * diff[..., 2]
         # k smallest by (d2, index): candidates <= the k-th smallest value, then a stable sort.
         kth = np.partition(d2, kk - 1, axis=1)[:, kk - 1]
         nn = np.empty((len(blk), kk), dtype=np.int64)
@@ -442,9 +450,7 @@ def estimate_normals(
         _, vecs = np.linalg.eigh(cov)
         normals[s0 : s0 + chunk] = vecs[:, :, 0]
     for i in range(n):
-        c = _lowest_view(vm[i])
-        if c < 0:
-            continue
+        c = lowest[i]
         if np.dot(normals[i], cams[c] - p[i]) < 0.0:
             normals[i] = -normals[i]
     return normals
@@ -575,7 +581,7 @@ def _free_placements(q: np.ndarray, beta: float, p: dict) -> np.ndarray:
     none = np.zeros(len(L), dtype=bool)
     if not sel.any():
         return none
-    if False:
+    if np.any(q[sel, 0] < bottom):
         return none  # palm collision
     y = q[sel, 1][None, :]
     left_blocked = np.any((y > L[:, None]) & (y < (L + fw)[:, None]), axis=1)

@@ -558,3 +558,26 @@ def test_hand_search_hand_made_block(extra, bite):
         np.concatenate([cloud, [finger_pt + [0, 0, 0.0201]]]), s[None], frame[None], np.array([0]), 0, small
     )
     assert len(res4["poses"]) == 2
+
+
+def test_normals_reject_undefined_orientation():
+    p = _plane_grid(n=4)
+    cams = np.array([[0.0, 0.0, 1.0]])
+    vm = np.ones(len(p), dtype=np.uint8)
+    vm[3] = 0
+    with pytest.raises(ValueError):
+        ref.estimate_normals(p, vm, cams)
+    vm[3] = 2  # view 1 has no camera
+    with pytest.raises(ValueError):
+        ref.estimate_normals(p, vm, cams)
+
+
+def test_knn_ties_broken_by_lower_index():
+    # centre point 0 with 6 neighbours at equal distance; k = 4 must take 0 plus indices 1, 2, 3,
+    # whose fitted plane is z = 0 (points 4..6 lie off that plane).
+    pts = np.array(
+        [[0, 0, 0], [1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, 0, 1], [0, 0, -1], [0, -1, 0], [5, 5, 5]], float
+    ) * 0.01
+    vm = np.ones(len(pts), dtype=np.uint8)
+    n = ref.estimate_normals(pts, vm, np.array([[0.0, 0.0, 1.0]]), k=4)
+    assert np.allclose(n[0], [0, 0, 1], atol=1e-12)
