@@ -273,7 +273,7 @@ def ray_cast_depth(
         hit points, ``view_index`` (P,) int64, ``mesh_index`` (P,) int64.  Points are emitted
         view by view, row-major (v then u).
 
-    Pixel (v, u) has ray ``d_cam = ((u - cx)/fx, (v - cy)/fy, 1)``; depth = ray parameter t.
+    Pixel (v, u) has ray ``d_cam = ((u + 0.5 - cx)/fx, (v + 0.5 - cy)/fy, 1)`` (pixel centres); depth = ray parameter t.
     Interpretation: Möller–Trumbore with det == 0 exactly a miss, inclusive barycentric bounds,
     hit iff 1e-9 < t <= max_depth; equal minimum t on several triangles -> lowest (mesh,
     triangle) index gives ``mesh_index``.  With noise, depth_n = t + sigma*g (float64), a pixel
@@ -295,7 +295,7 @@ def ray_cast_depth(
         eye = T[:3, 3]
         for v in range(height):
             d_cam = np.stack(
-                [(us - cx) / fx, np.full(width, (v - cy) / fy), np.ones(width)], axis=1
+                [(us + 0.5 - cx) / fx, np.full(width, (v + 0.5 - cy) / fy), np.ones(width)], axis=1
             )  # (W,3)
             dirs = d_cam @ R.T  # R d_cam per row
             if len(tris) == 0:
@@ -614,14 +614,21 @@ def _table_ok(R: np.ndarray, o: np.ndarray, p: dict) -> bool:
     return True
 
 
+COLLISION_MARGIN = 1e-6
+"""Boxes are shrunk by this much (metres) for the cloud-collision test, so that a point touching a
+face (within rounding) never counts: the deepened palm rests exactly on the sample point."""
+
+
 def _cloud_collides(points: np.ndarray, R: np.ndarray, o: np.ndarray, p: dict) -> bool:
-    """True iff a point lies strictly inside a finger or the palm box (hand frame)."""
+    """True iff a point lies strictly inside a finger or the palm box (hand frame), each box
+    shrunk by ``COLLISION_MARGIN``."""
     q = (points - o[None, :]) @ R  # R^T (p - o) per row
+    e = COLLISION_MARGIN
     for (x0, x1), (y0, y1), (z0, z1) in _hand_boxes(p):
         inside = (
-            (q[:, 0] > x0) & (q[:, 0] < x1)
-            & (q[:, 1] > y0) & (q[:, 1] < y1)
-            & (q[:, 2] > z0) & (q[:, 2] < z1)
+            (q[:, 0] > x0 + e) & (q[:, 0] < x1 - e)
+            & (q[:, 1] > y0 + e) & (q[:, 1] < y1 - e)
+            & (q[:, 2] > z0 + e) & (q[:, 2] < z1 - e)
         )
         if inside.any():
             return True
@@ -833,7 +840,8 @@ def _minmax(v: np.ndarray) -> np.ndarray:
 
 
 def _cell_index(c: np.ndarray, lo: float, hi: float, R: int) -> np.ndarray:
-    return np.minimum(np.floor((c - lo) / (hi - lo) * R), R - 1).astype(np.int64)
+    scale = R / (hi - lo)  # computed once, as the Rust core does
+    return np.minimum(np.floor((c - lo) * scale), R - 1).astype(np.int64)
 
 
 def render_descriptors(
@@ -856,7 +864,7 @@ def render_descriptors(
     P1 = (z, y, x), P2 = (x, z, y).  Normal channels are |m̂_x|, |m̂_y|, |m̂_z| of the hand-frame
     components of m̂ = Σm/|Σm| (same component order for every projection); depth channel
     1 - mean d; 3x3 dilation; min–max normalisation (normal channels jointly, depth alone).
-    Cell index ``min(floor((c - lo)/(hi - lo)*R), R - 1)`` evaluated left to right in float64.
+    Cell index ``min(floor((c - lo)*s), R - 1)`` with ``s = R/(hi - lo)``, in float64.
     """
     P = _f64(points).reshape(-1, 3)
     Nn = _f64(normals).reshape(-1, 3)
@@ -879,7 +887,7 @@ def render_descriptors(
         for pi, (ra, ca, da) in enumerate(_PROJECTIONS):
             ri = _cell_index(q[:, ra], vol[ra, 0], vol[ra, 1], Rr)
             ci = _cell_index(q[:, ca], vol[ca, 0], vol[ca, 1], Rr)
-            d = (q[:, da] - vol[da, 0]) / (vol[da, 1] - vol[da, 0])
+            d = (q[:, da] - vol[da, 0]) * (1.0 / (vol[da, 1] - vol[da, 0]))
             flat = ri * Rr + ci
             sm = np.stack(
                 [np.bincount(flat, weights=m[:, a], minlength=Rr * Rr) for a in range(3)], axis=1
@@ -998,7 +1006,7 @@ def occupancy_grid(
         Rm, eye = T[:3, :3], T[:3, 3]
         for v in range(height):
             for u in range(width):
-                d_cam = np.array([(u - cx) / fx, (v - cy) / fy, 1.0])
+                d_cam = np.array([(u + 0.5 - cx) / fx, (v + 0.5 - cy) / fy, 1.0])
                 dirv = Rm @ d_cam
                 dep = depth[view, v, u]
                 hit = dep > 0.0

@@ -45,11 +45,17 @@ impl Intrinsics {
         if self.width == 0 || self.height == 0 {
             return Err(GeomError::invalid(
                 "intrinsics",
-                format!("image size must be positive, got {}x{}", self.width, self.height),
+                format!(
+                    "image size must be positive, got {}x{}",
+                    self.width, self.height
+                ),
             ));
         }
         if self.width.saturating_mul(self.height) > 1 << 26 {
-            return Err(GeomError::invalid("intrinsics", "image larger than 2^26 pixels"));
+            return Err(GeomError::invalid(
+                "intrinsics",
+                "image larger than 2^26 pixels",
+            ));
         }
         validate::positive("intrinsics.fx", self.fx)?;
         validate::positive("intrinsics.fy", self.fy)?;
@@ -58,11 +64,15 @@ impl Intrinsics {
         Ok(())
     }
 
-    /// Unnormalised ray direction of pixel (row `v`, column `u`) in the camera frame; its z is 1,
-    /// so a hit at parameter t lies at depth t.
+    /// Unnormalised ray direction through the centre of pixel (row `v`, column `u`) in the camera
+    /// frame; its z is 1, so a hit at parameter t lies at depth t.
     #[inline]
     pub fn pixel_ray(&self, v: usize, u: usize) -> Vector3<f64> {
-        Vector3::new((u as f64 - self.cx) / self.fx, (v as f64 - self.cy) / self.fy, 1.0)
+        Vector3::new(
+            (u as f64 + 0.5 - self.cx) / self.fx,
+            (v as f64 + 0.5 - self.cy) / self.fy,
+            1.0,
+        )
     }
 }
 

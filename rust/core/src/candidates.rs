@@ -119,19 +119,34 @@ impl CandidateParams {
             return Err(GeomError::invalid("hand.palm_thickness", "must be >= 0"));
         }
         if h.outer_width <= 2.0 * h.finger_width {
-            return Err(GeomError::invalid("hand.outer_width", "must exceed twice the finger width"));
+            return Err(GeomError::invalid(
+                "hand.outer_width",
+                "must exceed twice the finger width",
+            ));
         }
         if self.n_placements < 2 {
-            return Err(GeomError::invalid("n_placements", "needs at least 2 finger placements"));
+            return Err(GeomError::invalid(
+                "n_placements",
+                "needs at least 2 finger placements",
+            ));
         }
         if self.n_orientations == 0 || self.n_orientations > 256 {
             return Err(GeomError::invalid("n_orientations", "must be in 1..=256"));
         }
         if !(0.0..=1.0).contains(&self.p_lip) {
-            return Err(GeomError::invalid("p_lip", format!("must be a probability, got {}", self.p_lip)));
+            return Err(GeomError::invalid(
+                "p_lip",
+                format!("must be a probability, got {}", self.p_lip),
+            ));
         }
-        if !(self.min_width.is_finite() && self.max_width.is_finite() && self.min_width <= self.max_width) {
-            return Err(GeomError::invalid("min_width", "need finite min_width <= max_width"));
+        if !(self.min_width.is_finite()
+            && self.max_width.is_finite()
+            && self.min_width <= self.max_width)
+        {
+            return Err(GeomError::invalid(
+                "min_width",
+                "need finite min_width <= max_width",
+            ));
         }
         Ok(())
     }
@@ -174,7 +189,11 @@ impl Hand {
     /// The 180° rotation about the approach through the palm centre.
     pub fn twin(&self) -> Hand {
         let mut t = *self;
-        let (x, y, z) = (self.rotation.column(0), self.rotation.column(1), self.rotation.column(2));
+        let (x, y, z) = (
+            self.rotation.column(0),
+            self.rotation.column(1),
+            self.rotation.column(2),
+        );
         t.rotation = Matrix3::from_columns(&[x.into_owned(), -y.into_owned(), -z.into_owned()]);
         t.is_twin = true;
         t
@@ -193,7 +212,12 @@ pub struct Candidates {
 
 /// Free state of every finger placement at `bite`, or `None` when the palm hits a point or no
 /// point is within reach of the fingers. `slab` holds hand-search coordinates q.
-fn free_placements(slab: &[[f64; 3]], bite: f64, p: &CandidateParams, only: Option<usize>) -> Option<Vec<bool>> {
+fn free_placements(
+    slab: &[[f64; 3]],
+    bite: f64,
+    p: &CandidateParams,
+    only: Option<usize>,
+) -> Option<Vec<bool>> {
     let h = &p.hand;
     let top = bite;
     let bottom = bite - h.depth;
@@ -211,7 +235,11 @@ fn free_placements(slab: &[[f64; 3]], bite: f64, p: &CandidateParams, only: Opti
     }
     let span = h.outer_width - h.finger_width;
     let n = p.n_placements;
-    let slot_free = |lo: f64| !slab.iter().any(|q| q[0] < top && q[1] > lo && q[1] < lo + h.finger_width);
+    let slot_free = |lo: f64| {
+        !slab
+            .iter()
+            .any(|q| q[0] < top && q[1] > lo && q[1] < lo + h.finger_width)
+    };
     let placements: Vec<usize> = match only {
         Some(j) => vec![j],
         None => (0..n).collect(),
@@ -257,24 +285,40 @@ fn clears_table(r: &Matrix3<f64>, o: &Vector3<f64>, p: &CandidateParams) -> bool
     })
 }
 
-/// True when a point of `tree` lies strictly inside a finger or the palm of the hand.
-fn hits_cloud(tree: &KdTree, r: &Matrix3<f64>, o: &Vector3<f64>, p: &CandidateParams, nbrs: &mut Vec<usize>) -> bool {
+/// Boxes shrink by this much (metres) for the cloud-collision test: a fully deepened palm rests
+/// exactly on the sample point, and rounding must not decide whether that touch is a collision.
+pub const COLLISION_MARGIN: f64 = 1e-6;
+
+/// True when a point of `tree` lies strictly inside a finger or the palm of the hand (boxes
+/// shrunk by [`COLLISION_MARGIN`]).
+fn hits_cloud(
+    tree: &KdTree,
+    r: &Matrix3<f64>,
+    o: &Vector3<f64>,
+    p: &CandidateParams,
+    nbrs: &mut Vec<usize>,
+) -> bool {
     let h = &p.hand;
     let half = h.outer_width / 2.0;
     let cx = (h.depth - h.palm_thickness) / 2.0;
     let centre = o + r.column(0) * cx;
-    let radius = (((h.depth + h.palm_thickness) / 2.0).powi(2) + half * half + h.half_height * h.half_height).sqrt();
+    let radius = (((h.depth + h.palm_thickness) / 2.0).powi(2)
+        + half * half
+        + h.half_height * h.half_height)
+        .sqrt();
     tree.within_radius(&[centre.x, centre.y, centre.z], radius, nbrs);
     nbrs.iter().any(|&i| {
         let d = Vector3::from(*tree.point(i)) - o;
         let q = r.transpose() * d;
-        if q.z.abs() >= h.half_height {
+        let e = COLLISION_MARGIN;
+        if q.z <= -h.half_height + e || q.z >= h.half_height - e {
             return false;
         }
-        let in_finger = q.x > 0.0
-            && q.x < h.depth
-            && ((q.y > -half && q.y < -half + h.finger_width) || (q.y > half - h.finger_width && q.y < half));
-        let in_palm = q.x > -h.palm_thickness && q.x < 0.0 && q.y > -half && q.y < half;
+        let in_finger = q.x > e
+            && q.x < h.depth - e
+            && ((q.y > -half + e && q.y < -half + h.finger_width - e)
+                || (q.y > half - h.finger_width + e && q.y < half - e));
+        let in_palm = q.x > -h.palm_thickness + e && q.x < -e && q.y > -half + e && q.y < half - e;
         in_finger || in_palm
     })
 }
@@ -292,12 +336,16 @@ fn search_sample(
     let h = &p.hand;
     let s = frame.sample;
     tree.within_radius(&[s.x, s.y, s.z], p.search_radius, nbrs);
-    let local: Vec<Vector3<f64>> = nbrs.iter().map(|&i| Vector3::from(*tree.point(i)) - s).collect();
+    let local: Vec<Vector3<f64>> = nbrs
+        .iter()
+        .map(|&i| Vector3::from(*tree.point(i)) - s)
+        .collect();
     let span = h.outer_width - h.finger_width;
     let mut hands = Vec::new();
     let mut collision_nbrs = Vec::new();
     for k in 0..p.n_orientations {
-        let theta = -std::f64::consts::FRAC_PI_2 + k as f64 * std::f64::consts::PI / p.n_orientations as f64;
+        let theta = -std::f64::consts::FRAC_PI_2
+            + k as f64 * std::f64::consts::PI / p.n_orientations as f64;
         let counter = (point_index * p.n_orientations + k) as u64;
         let lip = rng::unit(seed, rng::STREAM_FAMILY, counter) < p.p_lip;
         let r = hand_rotation(frame, theta, lip);
@@ -377,25 +425,42 @@ fn search_sample(
 
 /// Hand search over given frames (steps 4–9) on an already voxelized search cloud.
 /// `point_index[s]` is the cloud index of sample s (it seeds the family choice).
-pub fn hand_search(search_cloud: &KdTree, frames: &[LocalFrame], point_index: &[usize], seed: u64, p: &CandidateParams) -> Result<Vec<Hand>> {
+pub fn hand_search(
+    search_cloud: &KdTree,
+    frames: &[LocalFrame],
+    point_index: &[usize],
+    seed: u64,
+    p: &CandidateParams,
+) -> Result<Vec<Hand>> {
     p.validate()?;
     if frames.len() != point_index.len() {
         return Err(GeomError::invalid(
             "sample_point_index",
-            format!("has {} entries for {} frames", point_index.len(), frames.len()),
+            format!(
+                "has {} entries for {} frames",
+                point_index.len(),
+                frames.len()
+            ),
         ));
     }
     let per_sample: Vec<Vec<Hand>> = frames
         .par_iter()
         .enumerate()
-        .map_init(Vec::new, |nbrs, (pos, f)| search_sample(search_cloud, f, pos, point_index[pos], seed, p, nbrs))
+        .map_init(Vec::new, |nbrs, (pos, f)| {
+            search_sample(search_cloud, f, pos, point_index[pos], seed, p, nbrs)
+        })
         .collect();
     Ok(per_sample.into_iter().flatten().collect())
 }
 
 /// The whole sampler: draw, filter, local frames, 3 mm search cloud, hand search, twins.
 /// `points` and `normals` are the processed (cropped, voxelized) cloud.
-pub fn sample_grasp_candidates(points: &[[f32; 3]], normals: &[[f32; 3]], seed: u64, p: &CandidateParams) -> Result<Candidates> {
+pub fn sample_grasp_candidates(
+    points: &[[f32; 3]],
+    normals: &[[f32; 3]],
+    seed: u64,
+    p: &CandidateParams,
+) -> Result<Candidates> {
     p.validate()?;
     validate::points("points", points, 1)?;
     validate::points("normals", normals, 0)?;
@@ -409,10 +474,17 @@ pub fn sample_grasp_candidates(points: &[[f32; 3]], normals: &[[f32; 3]], seed: 
     let drawn = draw_samples(points.len(), p.n_samples, seed);
     let kept = filter_samples(&tree, &drawn, p.min_neighbours, p.neighbour_radius);
     let frames = local_frames(&tree, normals, &kept, p.frame_radius);
-    let (samples, frames): (Vec<usize>, Vec<LocalFrame>) =
-        kept.iter().zip(frames).filter_map(|(&i, f)| f.map(|f| (i, f))).unzip();
+    let (samples, frames): (Vec<usize>, Vec<LocalFrame>) = kept
+        .iter()
+        .zip(frames)
+        .filter_map(|(&i, f)| f.map(|f| (i, f)))
+        .unzip();
     let search = voxelize(points, &vec![1u8; points.len()], p.search_voxel)?;
     let search_tree = KdTree::from_f32(&search.points);
     let hands = hand_search(&search_tree, &frames, &samples, seed, p)?;
-    Ok(Candidates { hands, samples, frames })
+    Ok(Candidates {
+        hands,
+        samples,
+        frames,
+    })
 }

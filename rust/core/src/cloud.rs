@@ -20,15 +20,24 @@ impl Workspace {
 
 /// Mask of the points kept by table removal and the workspace box:
 /// `z ≥ table_z + min_height_m` and inside `workspace`.
-pub fn crop_mask(points: &[[f32; 3]], table_z: f64, min_height_m: f64, workspace: &Workspace) -> Result<Vec<bool>> {
+pub fn crop_mask(
+    points: &[[f32; 3]],
+    table_z: f64,
+    min_height_m: f64,
+    workspace: &Workspace,
+) -> Result<Vec<bool>> {
     validate::points("points", points, 0)?;
     validate::finite("table_z", table_z)?;
     validate::finite("min_height", min_height_m)?;
     for d in 0..3 {
-        if workspace.lo[d].is_nan() || workspace.hi[d].is_nan() || workspace.lo[d] > workspace.hi[d] {
+        if workspace.lo[d].is_nan() || workspace.hi[d].is_nan() || workspace.lo[d] > workspace.hi[d]
+        {
             return Err(GeomError::invalid(
                 "workspace",
-                format!("axis {d}: lower bound {} above upper bound {}", workspace.lo[d], workspace.hi[d]),
+                format!(
+                    "axis {d}: lower bound {} above upper bound {}",
+                    workspace.lo[d], workspace.hi[d]
+                ),
             ));
         }
     }
@@ -58,7 +67,11 @@ pub fn voxelize(points: &[[f32; 3]], view_mask: &[u8], voxel_size_m: f64) -> Res
     if view_mask.len() != points.len() {
         return Err(GeomError::invalid(
             "view_mask",
-            format!("has {} entries for {} points", view_mask.len(), points.len()),
+            format!(
+                "has {} entries for {} points",
+                view_mask.len(),
+                points.len()
+            ),
         ));
     }
     let mut keyed: Vec<([i64; 3], usize)> = points
@@ -86,7 +99,11 @@ pub fn voxelize(points: &[[f32; 3]], view_mask: &[u8], voxel_size_m: f64) -> Res
             end += 1;
         }
         let n = (end - start) as f64;
-        out.points.push([(sum[0] / n) as f32, (sum[1] / n) as f32, (sum[2] / n) as f32]);
+        out.points.push([
+            (sum[0] / n) as f32,
+            (sum[1] / n) as f32,
+            (sum[2] / n) as f32,
+        ]);
         out.view_mask.push(mask);
         start = end;
     }
@@ -113,7 +130,12 @@ mod tests {
 
     #[test]
     fn voxel_centroids_and_masks() {
-        let pts = [[0.001, 0.001, 0.001], [0.003, 0.001, 0.001], [0.0015, 0.0005, 0.0005], [-0.001, 0.0, 0.0]];
+        let pts = [
+            [0.001, 0.001, 0.001],
+            [0.003, 0.001, 0.001],
+            [0.0015, 0.0005, 0.0005],
+            [-0.001, 0.0, 0.0],
+        ];
         let masks = [1, 1, 2, 1];
         let v = voxelize(&pts, &masks, 0.002).unwrap();
         assert_eq!(v.points.len(), 3);
@@ -125,9 +147,20 @@ mod tests {
 
     #[test]
     fn crop_removes_the_table() {
-        let pts = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0019], [0.0, 0.0, 0.002], [0.5, 0.0, 0.1]];
-        let ws = Workspace { lo: [-0.3, -0.3, -1.0], hi: [0.3, 0.3, 1.0] };
-        assert_eq!(crop_mask(&pts, 0.0, 0.002, &ws).unwrap(), vec![false, false, true, false]);
+        let pts = [
+            [0.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0019],
+            [0.0, 0.0, 0.002],
+            [0.5, 0.0, 0.1],
+        ];
+        let ws = Workspace {
+            lo: [-0.3, -0.3, -1.0],
+            hi: [0.3, 0.3, 1.0],
+        };
+        assert_eq!(
+            crop_mask(&pts, 0.0, 0.002, &ws).unwrap(),
+            vec![false, false, true, false]
+        );
     }
 
     #[test]

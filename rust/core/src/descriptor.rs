@@ -31,7 +31,10 @@ impl Volume {
     fn validate(&self) -> Result<()> {
         for d in 0..3 {
             if !(self.lo[d].is_finite() && self.hi[d].is_finite() && self.lo[d] < self.hi[d]) {
-                return Err(GeomError::invalid("volume", format!("axis {d}: need finite lo < hi")));
+                return Err(GeomError::invalid(
+                    "volume",
+                    format!("axis {d}: need finite lo < hi"),
+                ));
             }
         }
         Ok(())
@@ -122,47 +125,83 @@ impl Scratch {
     }
 }
 
+/// Cell of coordinate `c ≥ lo` given `scale = r / (hi − lo)`; `c = hi` falls in the last cell.
+/// The expression is the one of docs/ALGORITHMS.md, so that the reference bins identically;
+/// truncation is floor here because `c − lo ≥ 0` (and avoids a libm call).
 #[inline]
-fn cell(c: f64, lo: f64, hi: f64, r: usize) -> usize {
-    let f = ((c - lo) / (hi - lo) * r as f64).floor();
-    (f as usize).min(r - 1)
+fn cell(c: f64, lo: f64, scale: f64, r: usize) -> usize {
+    (((c - lo) * scale) as usize).min(r - 1)
 }
 
-/// 3×3 grey dilation of an `r × r` image in place (separable: rows then columns).
+/// Maximum of three non-NaN values (plain comparisons vectorise; `f32::max` does not).
+#[inline(always)]
+fn max3(a: f32, b: f32, c: f32) -> f32 {
+    let m = if a > b { a } else { b };
+    if m > c {
+        m
+    } else {
+        c
+    }
+}
+
+/// 3×3 grey dilation of an `r × r` image in place (separable: rows then columns). Written as
+/// slice zips so that the compiler vectorises the interior.
 fn dilate(img: &mut [f32], tmp: &mut [f32], r: usize) {
-    for row in 0..r {
-        let src = &img[row * r..(row + 1) * r];
-        let dst = &mut tmp[row * r..(row + 1) * r];
-        for c in 0..r {
-            let a = if c > 0 { src[c - 1] } else { src[c] };
-            let b = if c + 1 < r { src[c + 1] } else { src[c] };
-            dst[c] = src[c].max(a).max(b);
+    if r == 1 {
+        return;
+    }
+    for (src, dst) in img.chunks_exact(r).zip(tmp.chunks_exact_mut(r)) {
+        dst[0] = max3(src[0], src[0], src[1]);
+        dst[r - 1] = max3(src[r - 1], src[r - 1], src[r - 2]);
+        for ((d, a), (b, c)) in dst[1..r - 1]
+            .iter_mut()
+            .zip(&src[..r - 2])
+            .zip(src[1..r - 1].iter().zip(&src[2..]))
+        {
+            *d = max3(*a, *b, *c);
         }
     }
     for row in 0..r {
-        for c in 0..r {
-            let mid = tmp[row * r + c];
-            let up = if row > 0 { tmp[(row - 1) * r + c] } else { mid };
-            let down = if row + 1 < r { tmp[(row + 1) * r + c] } else { mid };
-            img[row * r + c] = mid.max(up).max(down);
+        let up = row.saturating_sub(1);
+        let down = (row + 1).min(r - 1);
+        let (a, b, c) = (
+            &tmp[up * r..up * r + r],
+            &tmp[row * r..row * r + r],
+            &tmp[down * r..down * r + r],
+        );
+        for (((d, x), y), z) in img[row * r..row * r + r].iter_mut().zip(a).zip(b).zip(c) {
+            *d = max3(*x, *y, *z);
         }
     }
 }
 
-/// Min–max normalises the given channels jointly in place (zeros if flat).
+/// Min–max normalises the given channels jointly in place (zeros if flat). Lanes of eight with
+/// plain comparisons so that the compiler vectorises both passes (values are never NaN).
 fn normalise(channels: &mut [f32]) {
+    let mut lo8 = [f32::INFINITY; 8];
+    let mut hi8 = [f32::NEG_INFINITY; 8];
+    let mut chunks = channels.chunks_exact(8);
+    for c in &mut chunks {
+        for k in 0..8 {
+            lo8[k] = if c[k] < lo8[k] { c[k] } else { lo8[k] };
+            hi8[k] = if c[k] > hi8[k] { c[k] } else { hi8[k] };
+        }
+    }
     let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
-    for &v in channels.iter() {
-        lo = lo.min(v);
-        hi = hi.max(v);
+    for &v in lo8.iter().chain(chunks.remainder()) {
+        lo = if v < lo { v } else { lo };
+    }
+    for &v in hi8.iter().chain(chunks.remainder()) {
+        hi = if v > hi { v } else { hi };
     }
     let range = hi as f64 - lo as f64;
     if !(range >= 1e-12) {
         channels.fill(0.0);
         return;
     }
+    let inv = (1.0 / range) as f32;
     for v in channels.iter_mut() {
-        *v = ((*v as f64 - lo as f64) / range) as f32;
+        *v = (*v - lo) * inv;
     }
 }
 
@@ -181,8 +220,10 @@ fn render_one(
     let v = &p.volume;
     let (c_local, radius) = v.centre_and_radius();
     let centre = pose.origin + pose.rotation * c_local;
-    tree.within_radius(&[centre.x, centre.y, centre.z], radius, &mut scratch.nbrs);
+    tree.within_radius_unsorted(&[centre.x, centre.y, centre.z], radius, &mut scratch.nbrs);
     let rt = pose.rotation.transpose();
+    let scale = [0, 1, 2].map(|d| r as f64 / (v.hi[d] - v.lo[d]));
+    let inv_extent = [0, 1, 2].map(|d| 1.0 / (v.hi[d] - v.lo[d]));
     for &i in &scratch.nbrs {
         let w = Vector3::from(*tree.point(i));
         if let Some((bc, br)) = ball {
@@ -194,12 +235,18 @@ fn render_one(
         if !(0..3).all(|d| q[d] >= v.lo[d] && q[d] <= v.hi[d]) {
             continue;
         }
-        let n = Vector3::new(normals[i][0] as f64, normals[i][1] as f64, normals[i][2] as f64);
+        let n = Vector3::new(
+            normals[i][0] as f64,
+            normals[i][1] as f64,
+            normals[i][2] as f64,
+        );
         let m = rt * n;
         for (proj, axes) in PROJECTIONS.iter().enumerate() {
             let [ra, ca, da] = *axes;
-            let idx = proj * r * r + cell(q[ra], v.lo[ra], v.hi[ra], r) * r + cell(q[ca], v.lo[ca], v.hi[ca], r);
-            let depth = (q[da] - v.lo[da]) / (v.hi[da] - v.lo[da]);
+            let idx = proj * r * r
+                + cell(q[ra], v.lo[ra], scale[ra], r) * r
+                + cell(q[ca], v.lo[ca], scale[ca], r);
+            let depth = (q[da] - v.lo[da]) * inv_extent[da];
             let a = &mut scratch.acc[idx];
             if a[4] == 0.0 {
                 scratch.touched.push(idx);
@@ -225,11 +272,20 @@ fn render_one(
         out[base + 3 * rr + pix] = (1.0 - a[3] / a[4]) as f32;
         scratch.acc[idx] = [0.0; 5];
     }
+    let empty = scratch.touched.is_empty();
     scratch.touched.clear();
+    if empty {
+        // Nothing inside the cuboid: the descriptor is all zeros already.
+        return;
+    }
     for proj in 0..3 {
         let base = proj * 4 * rr;
         for k in 0..4 {
-            dilate(&mut out[base + k * rr..base + (k + 1) * rr], &mut scratch.tmp, r);
+            dilate(
+                &mut out[base + k * rr..base + (k + 1) * rr],
+                &mut scratch.tmp,
+                r,
+            );
         }
         normalise(&mut out[base..base + 3 * rr]);
         normalise(&mut out[base + 3 * rr..base + 4 * rr]);
@@ -237,7 +293,13 @@ fn render_one(
 }
 
 /// Unknown-space channels (3 × r × r, zeroed on entry) of one hand from an occupancy grid.
-fn render_unknown(grid: &OccupancyGrid, pose: &Pose, p: &DescriptorParams, tmp: &mut [f32], out: &mut [f32]) {
+fn render_unknown(
+    grid: &OccupancyGrid,
+    pose: &Pose,
+    p: &DescriptorParams,
+    tmp: &mut [f32],
+    out: &mut [f32],
+) {
     let l = p.unknown_lattice;
     let v = &p.volume;
     let step = [0, 1, 2].map(|d| (v.hi[d] - v.lo[d]) / l as f64);
@@ -286,7 +348,13 @@ fn render_unknown(grid: &OccupancyGrid, pose: &Pose, p: &DescriptorParams, tmp: 
     }
 }
 
-fn check_inputs(points: &[[f32; 3]], normals: &[[f32; 3]], p: &DescriptorParams, ball_centres: Option<&[[f64; 3]]>, n_poses: usize) -> Result<()> {
+fn check_inputs(
+    points: &[[f32; 3]],
+    normals: &[[f32; 3]],
+    p: &DescriptorParams,
+    ball_centres: Option<&[[f64; 3]]>,
+    n_poses: usize,
+) -> Result<()> {
     validate::points("points", points, 0)?;
     validate::points("normals", normals, 0)?;
     if normals.len() != points.len() {
@@ -297,7 +365,10 @@ fn check_inputs(points: &[[f32; 3]], normals: &[[f32; 3]], p: &DescriptorParams,
     }
     p.volume.validate()?;
     if p.resolution == 0 || p.resolution > 1024 {
-        return Err(GeomError::invalid("resolution", format!("must be in 1..=1024, got {}", p.resolution)));
+        return Err(GeomError::invalid(
+            "resolution",
+            format!("must be in 1..=1024, got {}", p.resolution),
+        ));
     }
     if p.unknown_lattice == 0 || p.unknown_lattice > 256 {
         return Err(GeomError::invalid("unknown_lattice", "must be in 1..=256"));
@@ -312,11 +383,24 @@ fn check_inputs(points: &[[f32; 3]], normals: &[[f32; 3]], p: &DescriptorParams,
                 ));
             }
             if c.iter().flatten().any(|v| !v.is_finite()) {
-                return Err(GeomError::invalid("ball_centers", "contains non-finite values"));
+                return Err(GeomError::invalid(
+                    "ball_centers",
+                    "contains non-finite values",
+                ));
             }
         }
-        (Some(_), None) => return Err(GeomError::invalid("ball_centers", "required when ball_radius is set")),
-        (None, Some(_)) => return Err(GeomError::invalid("ball_radius", "required when ball_centers are given")),
+        (Some(_), None) => {
+            return Err(GeomError::invalid(
+                "ball_centers",
+                "required when ball_radius is set",
+            ))
+        }
+        (None, Some(_)) => {
+            return Err(GeomError::invalid(
+                "ball_radius",
+                "required when ball_centers are given",
+            ))
+        }
         (None, None) => {}
     }
     Ok(())
@@ -335,27 +419,51 @@ pub fn render_descriptors(
     check_inputs(points, normals, p, ball_centres, poses.len())?;
     let tree = KdTree::from_f32(points);
     let r = p.resolution;
-    let channels = if grid.is_some() { CHANNELS_WITH_UNKNOWN } else { CHANNELS };
+    let channels = if grid.is_some() {
+        CHANNELS_WITH_UNKNOWN
+    } else {
+        CHANNELS
+    };
     let per = channels * r * r;
     let mut out = vec![0.0f32; poses.len() * per];
-    out.par_chunks_mut(per.max(1))
-        .zip(poses.par_iter().enumerate())
-        .for_each_init(
-            || Scratch::new(r),
-            |scratch, (img, (m, pose))| {
-                let ball = p.ball_radius.zip(ball_centres).map(|(br, c)| (Vector3::from(c[m]), br));
-                render_one(&tree, normals, pose, ball, p, scratch, &mut img[..CHANNELS * r * r]);
+    // Fixed chunks of poses, one scratch each: the work split (and so the result) does not depend
+    // on the thread count, and the scratch is not re-allocated per descriptor.
+    const POSES_PER_CHUNK: usize = 16;
+    out.par_chunks_mut((per * POSES_PER_CHUNK).max(1))
+        .enumerate()
+        .for_each(|(chunk, imgs)| {
+            let mut scratch = Scratch::new(r);
+            for (k, img) in imgs.chunks_mut(per).enumerate() {
+                let m = chunk * POSES_PER_CHUNK + k;
+                let pose = &poses[m];
+                let ball = p
+                    .ball_radius
+                    .zip(ball_centres)
+                    .map(|(br, c)| (Vector3::from(c[m]), br));
+                render_one(
+                    &tree,
+                    normals,
+                    pose,
+                    ball,
+                    p,
+                    &mut scratch,
+                    &mut img[..CHANNELS * r * r],
+                );
                 if let Some(g) = grid {
                     render_unknown(g, pose, p, &mut scratch.tmp, &mut img[CHANNELS * r * r..]);
                 }
-            },
-        );
+            }
+        });
     Ok(out)
 }
 
 /// Quantises [0, 1] images to bytes: round(255·v).
 pub fn to_u8(images: &[f32]) -> Vec<u8> {
-    images.iter().map(|&v| (v.clamp(0.0, 1.0) * 255.0).round() as u8).collect()
+    // v ≥ 0, so adding one half and truncating rounds half away from zero like `f32::round`.
+    images
+        .iter()
+        .map(|&v| (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8)
+        .collect()
 }
 
 #[cfg(test)]
@@ -373,7 +481,15 @@ mod tests {
     fn single_point_lights_one_dilated_block_per_projection() {
         let pts = [[0.05f32, 0.0, 0.0]];
         let nrm = [[0.0f32, 0.0, 1.0]];
-        let img = render_descriptors(&pts, &nrm, &[identity()], None, None, &DescriptorParams::default()).unwrap();
+        let img = render_descriptors(
+            &pts,
+            &nrm,
+            &[identity()],
+            None,
+            None,
+            &DescriptorParams::default(),
+        )
+        .unwrap();
         let rr = 3600;
         // P0 depth channel: row of x = 0.05 → 30, column of y = 0 → 30; a 3×3 block after dilation.
         let depth0 = &img[3 * rr..4 * rr];
@@ -390,7 +506,15 @@ mod tests {
 
     #[test]
     fn empty_cloud_gives_zeros() {
-        let img = render_descriptors(&[], &[], &[identity()], None, None, &DescriptorParams::default()).unwrap();
+        let img = render_descriptors(
+            &[],
+            &[],
+            &[identity()],
+            None,
+            None,
+            &DescriptorParams::default(),
+        )
+        .unwrap();
         assert_eq!(img.len(), 12 * 3600);
         assert!(img.iter().all(|&v| v == 0.0));
     }

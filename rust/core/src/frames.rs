@@ -19,7 +19,9 @@ pub struct LocalFrame {
 
 /// The first `min(n_samples, n_points)` point indices in the seeded hash order.
 pub fn draw_samples(n_points: usize, n_samples: usize, seed: u64) -> Vec<usize> {
-    let mut keyed: Vec<(u64, usize)> = (0..n_points).map(|i| (rng::mix(seed, rng::STREAM_SAMPLES, i as u64), i)).collect();
+    let mut keyed: Vec<(u64, usize)> = (0..n_points)
+        .map(|i| (rng::mix(seed, rng::STREAM_SAMPLES, i as u64), i))
+        .collect();
     let take = n_samples.min(n_points);
     if take < n_points && take > 0 {
         keyed.select_nth_unstable(take - 1);
@@ -30,11 +32,20 @@ pub fn draw_samples(n_points: usize, n_samples: usize, seed: u64) -> Vec<usize> 
 }
 
 /// Keeps the samples with more than `min_neighbours` other points within `radius_m`.
-pub fn filter_samples(tree: &KdTree, samples: &[usize], min_neighbours: usize, radius_m: f64) -> Vec<usize> {
+pub fn filter_samples(
+    tree: &KdTree,
+    samples: &[usize],
+    min_neighbours: usize,
+    radius_m: f64,
+) -> Vec<usize> {
     samples
         .iter()
         .copied()
-        .filter(|&i| tree.count_within_radius(tree.point(i), radius_m).saturating_sub(1) > min_neighbours)
+        .filter(|&i| {
+            tree.count_within_radius(tree.point(i), radius_m)
+                .saturating_sub(1)
+                > min_neighbours
+        })
         .collect()
 }
 
@@ -54,18 +65,31 @@ fn canonical_sign(v: Vector3<f64>) -> Vector3<f64> {
 }
 
 /// The local frame at point `i` from the normals within `radius_m`; `None` if not finite.
-pub fn local_frame(tree: &KdTree, normals: &[[f32; 3]], i: usize, radius_m: f64, nbrs: &mut Vec<usize>) -> Option<LocalFrame> {
+pub fn local_frame(
+    tree: &KdTree,
+    normals: &[[f32; 3]],
+    i: usize,
+    radius_m: f64,
+    nbrs: &mut Vec<usize>,
+) -> Option<LocalFrame> {
     let s = *tree.point(i);
     tree.within_radius(&s, radius_m, nbrs);
     let mut m = Matrix3::zeros();
     let mut sum = Vector3::zeros();
     for &j in nbrs.iter() {
-        let n = Vector3::new(normals[j][0] as f64, normals[j][1] as f64, normals[j][2] as f64);
+        let n = Vector3::new(
+            normals[j][0] as f64,
+            normals[j][1] as f64,
+            normals[j][2] as f64,
+        );
         m += n * n.transpose();
         sum += n;
     }
     let eig = SymmetricEigen::new(m);
-    let (largest, smallest) = (arg_extreme(&eig.eigenvalues, true), arg_extreme(&eig.eigenvalues, false));
+    let (largest, smallest) = (
+        arg_extreme(&eig.eigenvalues, true),
+        arg_extreme(&eig.eigenvalues, false),
+    );
     if largest == smallest {
         // All eigenvalues equal: no preferred normal or axis.
         return None;
@@ -82,15 +106,24 @@ pub fn local_frame(tree: &KdTree, normals: &[[f32; 3]], i: usize, radius_m: f64,
         binormal,
         axis,
     };
-    let finite = [normal, binormal, axis].iter().all(|v| v.iter().all(|c| c.is_finite()));
+    let finite = [normal, binormal, axis]
+        .iter()
+        .all(|v| v.iter().all(|c| c.is_finite()));
     finite.then_some(frame)
 }
 
 /// Local frames of many samples, in parallel, in sample order.
-pub fn local_frames(tree: &KdTree, normals: &[[f32; 3]], samples: &[usize], radius_m: f64) -> Vec<Option<LocalFrame>> {
+pub fn local_frames(
+    tree: &KdTree,
+    normals: &[[f32; 3]],
+    samples: &[usize],
+    radius_m: f64,
+) -> Vec<Option<LocalFrame>> {
     samples
         .par_iter()
-        .map_init(Vec::new, |nbrs, &i| local_frame(tree, normals, i, radius_m, nbrs))
+        .map_init(Vec::new, |nbrs, &i| {
+            local_frame(tree, normals, i, radius_m, nbrs)
+        })
         .collect()
 }
 
@@ -116,7 +149,11 @@ mod tests {
         for i in 0..64 {
             let a = i as f64 / 64.0 * std::f64::consts::TAU;
             for j in 0..20 {
-                pts.push([(0.03 * a.cos()) as f32, (0.03 * a.sin()) as f32, j as f32 * 0.002]);
+                pts.push([
+                    (0.03 * a.cos()) as f32,
+                    (0.03 * a.sin()) as f32,
+                    j as f32 * 0.002,
+                ]);
                 normals.push([a.cos() as f32, a.sin() as f32, 0.0]);
             }
         }

@@ -130,6 +130,13 @@ impl KdTree {
 
     /// Indices of all points with squared distance `≤ r²` from `q`, in increasing index order.
     pub fn within_radius(&self, q: &[f64; 3], r: f64, out: &mut Vec<usize>) {
+        self.within_radius_unsorted(q, r, out);
+        out.sort_unstable();
+    }
+
+    /// Like [`KdTree::within_radius`] but in the tree's (deterministic) traversal order, which
+    /// saves the sort where the order does not matter.
+    pub fn within_radius_unsorted(&self, q: &[f64; 3], r: f64, out: &mut Vec<usize>) {
         out.clear();
         if self.nodes.is_empty() {
             return;
@@ -152,7 +159,6 @@ impl KdTree {
                 stack.push(node.right);
             }
         }
-        out.sort_unstable();
     }
 
     /// Number of points with squared distance `≤ r²` from `q`.
@@ -205,7 +211,8 @@ impl KdTree {
                             continue;
                         }
                     }
-                    let pos = out.partition_point(|e| e.0 < cand.0 || (e.0 == cand.0 && e.1 < cand.1));
+                    let pos =
+                        out.partition_point(|e| e.0 < cand.0 || (e.0 == cand.0 && e.1 < cand.1));
                     out.insert(pos, cand);
                     if out.len() > k {
                         out.pop();
@@ -234,7 +241,11 @@ mod tests {
     use proptest::prelude::*;
 
     fn brute_knn(pts: &[[f64; 3]], q: &[f64; 3], k: usize) -> Vec<(f64, usize)> {
-        let mut all: Vec<(f64, usize)> = pts.iter().enumerate().map(|(i, p)| (dist2(p, q), i)).collect();
+        let mut all: Vec<(f64, usize)> = pts
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (dist2(p, q), i))
+            .collect();
         all.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         all.truncate(k);
         all

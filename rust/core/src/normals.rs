@@ -11,7 +11,11 @@ use rayon::prelude::*;
 pub(crate) fn arg_extreme(values: &Vector3<f64>, largest: bool) -> usize {
     let mut best = 0;
     for i in 1..3 {
-        let better = if largest { values[i] > values[best] } else { values[i] < values[best] };
+        let better = if largest {
+            values[i] > values[best]
+        } else {
+            values[i] < values[best]
+        };
         if better {
             best = i;
         }
@@ -21,26 +25,44 @@ pub(crate) fn arg_extreme(values: &Vector3<f64>, largest: bool) -> usize {
 
 /// Normals of `points` (k nearest, point included), flipped to face the eye of the lowest view in
 /// each point's `view_mask`. `camera_eyes[v]` is the eye of view v.
-pub fn estimate_normals(points: &[[f32; 3]], view_mask: &[u8], camera_eyes: &[[f64; 3]], k: usize) -> Result<Vec<[f32; 3]>> {
+pub fn estimate_normals(
+    points: &[[f32; 3]],
+    view_mask: &[u8],
+    camera_eyes: &[[f64; 3]],
+    k: usize,
+) -> Result<Vec<[f32; 3]>> {
     validate::points("points", points, 3)?;
     if view_mask.len() != points.len() {
         return Err(GeomError::invalid(
             "view_mask",
-            format!("has {} entries for {} points", view_mask.len(), points.len()),
+            format!(
+                "has {} entries for {} points",
+                view_mask.len(),
+                points.len()
+            ),
         ));
     }
     if k < 3 {
-        return Err(GeomError::invalid("k", format!("needs at least 3 neighbours, got {k}")));
+        return Err(GeomError::invalid(
+            "k",
+            format!("needs at least 3 neighbours, got {k}"),
+        ));
     }
     if camera_eyes.iter().flatten().any(|v| !v.is_finite()) {
-        return Err(GeomError::invalid("camera_positions", "contains non-finite values"));
+        return Err(GeomError::invalid(
+            "camera_positions",
+            "contains non-finite values",
+        ));
     }
     for (i, &m) in view_mask.iter().enumerate() {
         let first = m.trailing_zeros() as usize;
         if m == 0 || first >= camera_eyes.len() {
             return Err(GeomError::invalid(
                 "view_mask",
-                format!("point {i} has mask {m:#010b} but {} camera(s) were given", camera_eyes.len()),
+                format!(
+                    "point {i} has mask {m:#010b} but {} camera(s) were given",
+                    camera_eyes.len()
+                ),
             ));
         }
     }
@@ -62,7 +84,10 @@ pub fn estimate_normals(points: &[[f32; 3]], view_mask: &[u8], camera_eyes: &[[f
                 cov += d * d.transpose();
             }
             let eig = SymmetricEigen::new(cov);
-            let mut normal = eig.eigenvectors.column(arg_extreme(&eig.eigenvalues, false)).into_owned();
+            let mut normal = eig
+                .eigenvectors
+                .column(arg_extreme(&eig.eigenvalues, false))
+                .into_owned();
             let eye = Vector3::from(camera_eyes[view_mask[i].trailing_zeros() as usize]);
             if normal.dot(&(eye - Vector3::from(p))) < 0.0 {
                 normal = -normal;

@@ -46,7 +46,8 @@ impl OccupancyGrid {
     /// True for unknown cells and for everything outside the grid.
     #[inline]
     pub fn is_unknown(&self, w: &Vector3<f64>) -> bool {
-        self.index_of(w).is_none_or(|ijk| self.cells[self.flat(ijk)] == UNKNOWN)
+        self.index_of(w)
+            .is_none_or(|ijk| self.cells[self.flat(ijk)] == UNKNOWN)
     }
 
     /// Builds the grid: points mark occupied voxels; each pixel's ray marks the voxels it crosses
@@ -69,24 +70,41 @@ impl OccupancyGrid {
         if depth.len() != cameras.len() * w * h {
             return Err(GeomError::invalid(
                 "depth",
-                format!("has {} values; expected views·height·width = {}", depth.len(), cameras.len() * w * h),
+                format!(
+                    "has {} values; expected views·height·width = {}",
+                    depth.len(),
+                    cameras.len() * w * h
+                ),
             ));
         }
         if depth.iter().any(|d| !d.is_finite() || *d < 0.0) {
-            return Err(GeomError::invalid("depth", "depths must be finite and >= 0"));
+            return Err(GeomError::invalid(
+                "depth",
+                "depths must be finite and >= 0",
+            ));
         }
         let mut dims = [0usize; 3];
         for d in 0..3 {
             if !(lo[d].is_finite() && hi[d].is_finite() && lo[d] < hi[d]) {
-                return Err(GeomError::invalid("bounds", format!("axis {d}: need finite lo < hi")));
+                return Err(GeomError::invalid(
+                    "bounds",
+                    format!("axis {d}: need finite lo < hi"),
+                ));
             }
             let n = (hi[d] - lo[d]) / voxel;
             let rounded = n.round();
-            dims[d] = if (n - rounded).abs() < 1e-9 { rounded as usize } else { n.ceil() as usize };
+            dims[d] = if (n - rounded).abs() < 1e-9 {
+                rounded as usize
+            } else {
+                n.ceil() as usize
+            };
         }
         let total = dims[0].saturating_mul(dims[1]).saturating_mul(dims[2]);
         if total > 1 << 28 {
-            return Err(GeomError::invalid("voxel", format!("grid of {total} voxels is too large")));
+            return Err(GeomError::invalid(
+                "voxel",
+                format!("grid of {total} voxels is too large"),
+            ));
         }
         let mut grid = OccupancyGrid {
             lo,
@@ -102,7 +120,9 @@ impl OccupancyGrid {
                     let dir = cam.rotation * intrinsics.pixel_ray(v, u);
                     let hit = t > 0.0;
                     let end = cam.eye + dir * if hit { t } else { max_depth };
-                    grid.traverse(&cam.eye, &end, hit, |idx| atomic[idx].store(FREE, Ordering::Relaxed));
+                    grid.traverse(&cam.eye, &end, hit, |idx| {
+                        atomic[idx].store(FREE, Ordering::Relaxed)
+                    });
                 }
             });
         }
@@ -119,7 +139,13 @@ impl OccupancyGrid {
 
     /// Visits the in-grid voxels crossed by the segment `a → b` (3-D DDA), skipping the voxel that
     /// contains `b` when `skip_end`.
-    fn traverse(&self, a: &Vector3<f64>, b: &Vector3<f64>, skip_end: bool, mut visit: impl FnMut(usize)) {
+    fn traverse(
+        &self,
+        a: &Vector3<f64>,
+        b: &Vector3<f64>,
+        skip_end: bool,
+        mut visit: impl FnMut(usize),
+    ) {
         let d = b - a;
         // Clip the segment to the grid box (slab method).
         let (mut t0, mut t1) = (0.0f64, 1.0f64);
@@ -197,10 +223,27 @@ mod tests {
     #[test]
     fn space_behind_a_wall_is_unknown_and_in_front_free() {
         // A camera looking down at a point cloud of a horizontal square at z = 0.1.
-        let intr = Intrinsics { width: 32, height: 32, fx: 40.0, fy: 40.0, cx: 16.0, cy: 16.0 };
+        let intr = Intrinsics {
+            width: 32,
+            height: 32,
+            fx: 40.0,
+            fy: 40.0,
+            cx: 16.0,
+            cy: 16.0,
+        };
         let cam = look_at([0.0, -0.001, 0.5], [0.0, 0.0, 0.0]).unwrap();
         let depth: Vec<f32> = (0..32 * 32).map(|_| 0.4).collect();
-        let grid = OccupancyGrid::from_views(&[], &depth, &intr, &[cam], [-0.1, -0.1, 0.0], [0.1, 0.1, 0.2], 0.01, 2.0).unwrap();
+        let grid = OccupancyGrid::from_views(
+            &[],
+            &depth,
+            &intr,
+            &[cam],
+            [-0.1, -0.1, 0.0],
+            [0.1, 0.1, 0.2],
+            0.01,
+            2.0,
+        )
+        .unwrap();
         assert!(!grid.is_unknown(&Vector3::new(0.0, 0.0, 0.15)));
         assert!(grid.is_unknown(&Vector3::new(0.0, 0.0, 0.05)));
         assert!(grid.is_unknown(&Vector3::new(5.0, 0.0, 0.05)));

@@ -33,7 +33,10 @@ impl Scene {
     /// non-zero area; zero-area triangles are dropped.
     pub fn new(meshes: &[(&[[f32; 3]], &[[u32; 3]], [[f64; 4]; 4])]) -> Result<Self> {
         if meshes.is_empty() {
-            return Err(GeomError::invalid("meshes", "the scene needs at least one mesh"));
+            return Err(GeomError::invalid(
+                "meshes",
+                "the scene needs at least one mesh",
+            ));
         }
         let built = meshes
             .iter()
@@ -54,7 +57,12 @@ impl Scene {
     }
 
     /// First hit of a world ray `origin + t·dir`, `t ∈ (0, max_t]`: `(t, mesh index)`.
-    pub fn cast(&self, origin: &Vector3<f64>, dir: &Vector3<f64>, max_t: f64) -> Option<(f64, u32)> {
+    pub fn cast(
+        &self,
+        origin: &Vector3<f64>,
+        dir: &Vector3<f64>,
+        max_t: f64,
+    ) -> Option<(f64, u32)> {
         let ray = Ray::new(
             Point3::new(origin.x as f32, origin.y as f32, origin.z as f32),
             Vector3::new(dir.x as f32, dir.y as f32, dir.z as f32),
@@ -83,19 +91,31 @@ impl Scene {
     ) -> Result<DepthViews> {
         intrinsics.validate()?;
         if cameras.is_empty() {
-            return Err(GeomError::invalid("camera_poses", "at least one camera is needed"));
+            return Err(GeomError::invalid(
+                "camera_poses",
+                "at least one camera is needed",
+            ));
         }
         if cameras.len() > 8 {
             return Err(GeomError::invalid(
                 "camera_poses",
-                format!("at most 8 views are supported (view masks are 8 bits), got {}", cameras.len()),
+                format!(
+                    "at most 8 views are supported (view masks are 8 bits), got {}",
+                    cameras.len()
+                ),
             ));
         }
         if !(max_depth_m.is_finite() && max_depth_m > 0.0) {
-            return Err(GeomError::invalid("max_depth", format!("must be finite and > 0, got {max_depth_m}")));
+            return Err(GeomError::invalid(
+                "max_depth",
+                format!("must be finite and > 0, got {max_depth_m}"),
+            ));
         }
         if !(noise_std_m.is_finite() && noise_std_m >= 0.0) {
-            return Err(GeomError::invalid("noise_std", format!("must be finite and >= 0, got {noise_std_m}")));
+            return Err(GeomError::invalid(
+                "noise_std",
+                format!("must be finite and >= 0, got {noise_std_m}"),
+            ));
         }
         let (w, h) = (intrinsics.width, intrinsics.height);
         let mut out = DepthViews {
@@ -111,7 +131,8 @@ impl Scene {
                     (0..w)
                         .map(|u| {
                             let dir = cam.rotation * intrinsics.pixel_ray(v, u);
-                            self.cast(&cam.eye, &dir, max_depth_m).unwrap_or((0.0, u32::MAX))
+                            self.cast(&cam.eye, &dir, max_depth_m)
+                                .unwrap_or((0.0, u32::MAX))
                         })
                         .collect()
                 })
@@ -141,7 +162,12 @@ impl Scene {
     }
 }
 
-fn build_mesh(m: usize, vertices: &[[f32; 3]], triangles: &[[u32; 3]], pose: &[[f64; 4]; 4]) -> Result<TriMesh> {
+fn build_mesh(
+    m: usize,
+    vertices: &[[f32; 3]],
+    triangles: &[[u32; 3]],
+    pose: &[[f64; 4]; 4],
+) -> Result<TriMesh> {
     let name = || format!("meshes[{m}]");
     crate::validate::rigid("mesh_poses", pose).map_err(|e| GeomError::DegenerateMesh {
         arg: name(),
@@ -150,10 +176,17 @@ fn build_mesh(m: usize, vertices: &[[f32; 3]], triangles: &[[u32; 3]], pose: &[[
     if vertices.is_empty() || triangles.is_empty() {
         return Err(GeomError::DegenerateMesh {
             arg: name(),
-            msg: format!("has {} vertices and {} triangles; both must be > 0", vertices.len(), triangles.len()),
+            msg: format!(
+                "has {} vertices and {} triangles; both must be > 0",
+                vertices.len(),
+                triangles.len()
+            ),
         });
     }
-    if let Some(i) = vertices.iter().position(|v| !v.iter().all(|c| c.is_finite())) {
+    if let Some(i) = vertices
+        .iter()
+        .position(|v| !v.iter().all(|c| c.is_finite()))
+    {
         return Err(GeomError::DegenerateMesh {
             arg: name(),
             msg: format!("vertex {i} is not finite"),
@@ -179,7 +212,11 @@ fn build_mesh(m: usize, vertices: &[[f32; 3]], triangles: &[[u32; 3]], pose: &[[
         .iter()
         .copied()
         .filter(|t| {
-            let (a, b, c) = (world[t[0] as usize], world[t[1] as usize], world[t[2] as usize]);
+            let (a, b, c) = (
+                world[t[0] as usize],
+                world[t[1] as usize],
+                world[t[2] as usize],
+            );
             (b - a).cross(&(c - a)).norm() > 1e-12
         })
         .collect();
@@ -202,7 +239,12 @@ mod tests {
 
     fn quad(z: f32) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
         (
-            vec![[-1.0, -1.0, z], [1.0, -1.0, z], [1.0, 1.0, z], [-1.0, 1.0, z]],
+            vec![
+                [-1.0, -1.0, z],
+                [1.0, -1.0, z],
+                [1.0, 1.0, z],
+                [-1.0, 1.0, z],
+            ],
             vec![[0, 1, 2], [0, 2, 3]],
         )
     }
@@ -210,10 +252,22 @@ mod tests {
     #[test]
     fn looking_down_at_a_plane_gives_its_distance_as_depth() {
         let (v, f) = quad(0.0);
-        let id = [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]];
+        let id = [
+            [1.0, 0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+        ];
         let scene = Scene::new(&[(&v, &f, id)]).unwrap();
         let cam = look_at([0.0, -0.3, 0.5], [0.0, 0.0, 0.0]).unwrap();
-        let intr = Intrinsics { width: 16, height: 12, fx: 20.0, fy: 20.0, cx: 8.0, cy: 6.0 };
+        let intr = Intrinsics {
+            width: 16,
+            height: 12,
+            fx: 20.0,
+            fy: 20.0,
+            cx: 8.0,
+            cy: 6.0,
+        };
         let views = scene.render(&intr, &[cam], 5.0, 0.0, 0).unwrap();
         assert_eq!(views.points.len(), 16 * 12);
         for p in &views.points {
@@ -225,16 +279,28 @@ mod tests {
     fn nearer_mesh_occludes_the_farther_one() {
         let (v0, f0) = quad(0.0);
         let (v1, f1) = quad(0.2);
-        let id = [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]];
+        let id = [
+            [1.0, 0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+        ];
         let scene = Scene::new(&[(&v0, &f0, id), (&v1, &f1, id)]).unwrap();
         let cam = look_at([0.0, -0.01, 1.0], [0.0, 0.0, 0.0]).unwrap();
-        let views = scene.render(&Intrinsics::PAPER, &[cam], 5.0, 0.0, 0).unwrap();
+        let views = scene
+            .render(&Intrinsics::PAPER, &[cam], 5.0, 0.0, 0)
+            .unwrap();
         assert!(views.mesh_index.iter().all(|&m| m == 1));
     }
 
     #[test]
     fn degenerate_meshes_are_rejected_by_name() {
-        let id = [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]];
+        let id = [
+            [1.0, 0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+        ];
         let v = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]];
         let f = vec![[0u32, 1, 2]];
         let err = Scene::new(&[(&v, &f, id)]).err().unwrap();

@@ -44,7 +44,9 @@ pub(crate) fn rigid(arg: &'static str, t: &[[f64; 4]; 4]) -> Result<()> {
         return Err(GeomError::invalid(arg, "pose contains non-finite values"));
     }
     let r = nalgebra::Matrix3::from_fn(|i, j| t[i][j]);
-    let err = (r.transpose() * r - nalgebra::Matrix3::identity()).abs().max();
+    let err = (r.transpose() * r - nalgebra::Matrix3::identity())
+        .abs()
+        .max();
     if err > 1e-4 || r.determinant() < 0.0 {
         return Err(GeomError::invalid(
             arg,
@@ -52,7 +54,11 @@ pub(crate) fn rigid(arg: &'static str, t: &[[f64; 4]; 4]) -> Result<()> {
         ));
     }
     let last = t[3];
-    if last[0].abs() > 1e-9 || last[1].abs() > 1e-9 || last[2].abs() > 1e-9 || (last[3] - 1.0).abs() > 1e-9 {
+    if last[0].abs() > 1e-9
+        || last[1].abs() > 1e-9
+        || last[2].abs() > 1e-9
+        || (last[3] - 1.0).abs() > 1e-9
+    {
         return Err(GeomError::invalid(arg, "last row must be (0, 0, 0, 1)"));
     }
     Ok(())

@@ -3,7 +3,10 @@
 //! (a `ValueError` subclass) whose message names the argument.
 
 use numpy::ndarray::{Array1, Array2, Array3, Array4};
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyArray4, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
+use numpy::{
+    IntoPyArray, PyArray1, PyArray2, PyArray3, PyArray4, PyArrayMethods, PyReadonlyArray1,
+    PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods,
+};
 use pydesc_core::camera::{self, CameraPose, Intrinsics};
 use pydesc_core::candidates::{self, CandidateParams, Hand, HandGeometry};
 use pydesc_core::descriptor::{self, DescriptorParams, Pose, Volume};
@@ -16,7 +19,12 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-create_exception!(_core, GeometryError, PyValueError, "Bad input to the pydesc geometry core; the message names the argument.");
+create_exception!(
+    _core,
+    GeometryError,
+    PyValueError,
+    "Bad input to the pydesc geometry core; the message names the argument."
+);
 
 fn to_py(e: GeomError) -> PyErr {
     GeometryError::new_err(e.to_string())
@@ -27,9 +35,21 @@ fn arg_err(arg: &str, msg: impl std::fmt::Display) -> PyErr {
 }
 
 fn describe(obj: &Bound<'_, PyAny>) -> String {
-    let dtype = obj.getattr("dtype").map(|d| d.to_string()).unwrap_or_else(|_| "?".into());
-    let shape = obj.getattr("shape").map(|d| d.to_string()).unwrap_or_else(|_| "?".into());
-    format!("{} with dtype {dtype} and shape {shape}", obj.get_type().name().map(|n| n.to_string()).unwrap_or_default())
+    let dtype = obj
+        .getattr("dtype")
+        .map(|d| d.to_string())
+        .unwrap_or_else(|_| "?".into());
+    let shape = obj
+        .getattr("shape")
+        .map(|d| d.to_string())
+        .unwrap_or_else(|_| "?".into());
+    format!(
+        "{} with dtype {dtype} and shape {shape}",
+        obj.get_type()
+            .name()
+            .map(|n| n.to_string())
+            .unwrap_or_default()
+    )
 }
 
 /// A C-contiguous array of element type T and `ndim` dimensions, or a GeometryError naming `arg`.
@@ -40,11 +60,19 @@ macro_rules! array_arg {
             Ok(a) => {
                 let ro = a.readonly();
                 if !ro.is_c_contiguous() {
-                    return Err(arg_err($arg, "array must be C-contiguous (use numpy.ascontiguousarray)"));
+                    return Err(arg_err(
+                        $arg,
+                        "array must be C-contiguous (use numpy.ascontiguousarray)",
+                    ));
                 }
                 ro
             }
-            Err(_) => return Err(arg_err($arg, format!("expected {}, got {}", $want, describe(obj)))),
+            Err(_) => {
+                return Err(arg_err(
+                    $arg,
+                    format!("expected {}, got {}", $want, describe(obj)),
+                ))
+            }
         }
     }};
 }
@@ -52,7 +80,10 @@ macro_rules! array_arg {
 fn points_arg<'py>(obj: &Bound<'py, PyAny>, arg: &str) -> PyResult<PyReadonlyArray2<'py, f32>> {
     let a = array_arg!(obj, PyArray2<f32>, arg, "a float32 array of shape (N, 3)");
     if a.shape()[1] != 3 {
-        return Err(arg_err(arg, format!("expected shape (N, 3), got {:?}", a.shape())));
+        return Err(arg_err(
+            arg,
+            format!("expected shape (N, 3), got {:?}", a.shape()),
+        ));
     }
     Ok(a)
 }
@@ -63,7 +94,12 @@ fn as_points<'a>(a: &'a PyReadonlyArray2<'_, f32>) -> &'a [[f32; 3]] {
 }
 
 fn poses_arg(obj: &Bound<'_, PyAny>, arg: &'static str) -> PyResult<Vec<[[f64; 4]; 4]>> {
-    let a: PyReadonlyArray3<'_, f64> = array_arg!(obj, PyArray3<f64>, arg, "a float64 array of shape (M, 4, 4)");
+    let a: PyReadonlyArray3<'_, f64> = array_arg!(
+        obj,
+        PyArray3<f64>,
+        arg,
+        "a float64 array of shape (M, 4, 4)"
+    );
     let s = a.shape();
     if s[1] != 4 || s[2] != 4 {
         return Err(arg_err(arg, format!("expected shape (M, 4, 4), got {s:?}")));
@@ -78,11 +114,19 @@ fn poses_arg(obj: &Bound<'_, PyAny>, arg: &'static str) -> PyResult<Vec<[[f64; 4
 }
 
 fn vec3_arg(obj: &Bound<'_, PyAny>, arg: &str) -> PyResult<Vec<[f64; 3]>> {
-    let a: PyReadonlyArray2<'_, f64> = array_arg!(obj, PyArray2<f64>, arg, "a float64 array of shape (K, 3)");
+    let a: PyReadonlyArray2<'_, f64> =
+        array_arg!(obj, PyArray2<f64>, arg, "a float64 array of shape (K, 3)");
     if a.shape()[1] != 3 {
-        return Err(arg_err(arg, format!("expected shape (K, 3), got {:?}", a.shape())));
+        return Err(arg_err(
+            arg,
+            format!("expected shape (K, 3), got {:?}", a.shape()),
+        ));
     }
-    Ok(a.as_slice().expect("contiguity checked").as_chunks::<3>().0.to_vec())
+    Ok(a.as_slice()
+        .expect("contiguity checked")
+        .as_chunks::<3>()
+        .0
+        .to_vec())
 }
 
 fn intrinsics_arg(t: (usize, usize, f64, f64, f64, f64)) -> PyResult<Intrinsics> {
@@ -115,7 +159,11 @@ fn points_to_array(pts: &[[f32; 3]]) -> Array2<f32> {
 
 /// `T_world_camera` of a camera at `eye` looking at `target` (OpenCV camera axes).
 #[pyfunction]
-fn look_at<'py>(py: Python<'py>, eye: [f64; 3], target: [f64; 3]) -> PyResult<Bound<'py, PyArray2<f64>>> {
+fn look_at<'py>(
+    py: Python<'py>,
+    eye: [f64; 3],
+    target: [f64; 3],
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let pose = camera::look_at(eye, target).map_err(to_py)?;
     let m = pose.to_matrix();
     Ok(Array2::from_shape_fn((4, 4), |(r, c)| m[r][c]).into_pyarray(py))
@@ -123,13 +171,25 @@ fn look_at<'py>(py: Python<'py>, eye: [f64; 3], target: [f64; 3]) -> PyResult<Bo
 
 /// Camera poses on a circle around `target`: `(V, 4, 4)`.
 #[pyfunction]
-fn orbit_cameras<'py>(py: Python<'py>, target: [f64; 3], distance: f64, elevation_deg: f64, azimuths_deg: Vec<f64>) -> PyResult<Bound<'py, PyArray3<f64>>> {
-    let cams = camera::orbit_cameras(target, distance, elevation_deg, &azimuths_deg).map_err(to_py)?;
+fn orbit_cameras<'py>(
+    py: Python<'py>,
+    target: [f64; 3],
+    distance: f64,
+    elevation_deg: f64,
+    azimuths_deg: Vec<f64>,
+) -> PyResult<Bound<'py, PyArray3<f64>>> {
+    let cams =
+        camera::orbit_cameras(target, distance, elevation_deg, &azimuths_deg).map_err(to_py)?;
     let ms: Vec<_> = cams.iter().map(|c| c.to_matrix()).collect();
     Ok(matrix_to_array(&ms).into_pyarray(py))
 }
 
-type DepthOut<'py> = (Bound<'py, PyArray3<f32>>, Bound<'py, PyArray2<f32>>, Bound<'py, PyArray1<u8>>, Bound<'py, PyArray1<u32>>);
+type DepthOut<'py> = (
+    Bound<'py, PyArray3<f32>>,
+    Bound<'py, PyArray2<f32>>,
+    Bound<'py, PyArray1<u8>>,
+    Bound<'py, PyArray1<u32>>,
+);
 
 /// Ray casts depth images of posed meshes. Returns `(depth (V,H,W), points (P,3), view_index (P,), mesh_index (P,))`.
 #[pyfunction]
@@ -147,19 +207,37 @@ fn render_depth<'py>(
     seed: u64,
 ) -> PyResult<DepthOut<'py>> {
     if vertices.len() != triangles.len() {
-        return Err(arg_err("triangles", format!("{} triangle arrays for {} vertex arrays", triangles.len(), vertices.len())));
+        return Err(arg_err(
+            "triangles",
+            format!(
+                "{} triangle arrays for {} vertex arrays",
+                triangles.len(),
+                vertices.len()
+            ),
+        ));
     }
     let poses = poses_arg(mesh_poses, "mesh_poses")?;
     if poses.len() != vertices.len() {
-        return Err(arg_err("mesh_poses", format!("{} poses for {} meshes", poses.len(), vertices.len())));
+        return Err(arg_err(
+            "mesh_poses",
+            format!("{} poses for {} meshes", poses.len(), vertices.len()),
+        ));
     }
     let mut vs = Vec::new();
     let mut ts = Vec::new();
     for (v, t) in vertices.iter().zip(triangles.iter()) {
         vs.push(points_arg(&v, "vertices")?);
-        let tri: PyReadonlyArray2<'_, u32> = array_arg!(&t, PyArray2<u32>, "triangles", "a uint32 array of shape (F, 3)");
+        let tri: PyReadonlyArray2<'_, u32> = array_arg!(
+            &t,
+            PyArray2<u32>,
+            "triangles",
+            "a uint32 array of shape (F, 3)"
+        );
         if tri.shape()[1] != 3 {
-            return Err(arg_err("triangles", format!("expected shape (F, 3), got {:?}", tri.shape())));
+            return Err(arg_err(
+                "triangles",
+                format!("expected shape (F, 3), got {:?}", tri.shape()),
+            ));
         }
         ts.push(tri);
     }
@@ -169,12 +247,22 @@ fn render_depth<'py>(
         .iter()
         .zip(ts.iter())
         .zip(poses.iter())
-        .map(|((v, t), p)| (as_points(v), t.as_slice().expect("contiguity checked").as_chunks::<3>().0, *p))
+        .map(|((v, t), p)| {
+            (
+                as_points(v),
+                t.as_slice().expect("contiguity checked").as_chunks::<3>().0,
+                *p,
+            )
+        })
         .collect();
     let views = py
-        .detach(|| raycast::Scene::new(&meshes).and_then(|s| s.render(&intr, &cams, max_depth, noise_std, seed)))
+        .detach(|| {
+            raycast::Scene::new(&meshes)
+                .and_then(|s| s.render(&intr, &cams, max_depth, noise_std, seed))
+        })
         .map_err(to_py)?;
-    let depth = Array3::from_shape_vec((cams.len(), intr.height, intr.width), views.depth).expect("sizes agree");
+    let depth = Array3::from_shape_vec((cams.len(), intr.height, intr.width), views.depth)
+        .expect("sizes agree");
     Ok((
         depth.into_pyarray(py),
         points_to_array(&views.points).into_pyarray(py),
@@ -186,7 +274,14 @@ fn render_depth<'py>(
 /// Mask of the points kept by table removal and the workspace box.
 #[pyfunction]
 #[pyo3(signature = (points, table_z=0.0, min_height=0.002, lo=[f64::NEG_INFINITY; 3], hi=[f64::INFINITY; 3]))]
-fn crop_mask<'py>(py: Python<'py>, points: &Bound<'py, PyAny>, table_z: f64, min_height: f64, lo: [f64; 3], hi: [f64; 3]) -> PyResult<Bound<'py, PyArray1<bool>>> {
+fn crop_mask<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    table_z: f64,
+    min_height: f64,
+    lo: [f64; 3],
+    hi: [f64; 3],
+) -> PyResult<Bound<'py, PyArray1<bool>>> {
     let p = points_arg(points, "points")?;
     let pts = as_points(&p);
     let mask = py
@@ -196,44 +291,79 @@ fn crop_mask<'py>(py: Python<'py>, points: &Bound<'py, PyAny>, table_z: f64, min
 }
 
 fn mask_arg<'py>(obj: &Bound<'py, PyAny>, n: usize) -> PyResult<PyReadonlyArray1<'py, u8>> {
-    let m: PyReadonlyArray1<'py, u8> = array_arg!(obj, PyArray1<u8>, "view_mask", "a uint8 array of shape (N,)");
+    let m: PyReadonlyArray1<'py, u8> = array_arg!(
+        obj,
+        PyArray1<u8>,
+        "view_mask",
+        "a uint8 array of shape (N,)"
+    );
     if m.len() != n {
-        return Err(arg_err("view_mask", format!("has {} entries for {n} points", m.len())));
+        return Err(arg_err(
+            "view_mask",
+            format!("has {} entries for {n} points", m.len()),
+        ));
     }
     Ok(m)
 }
 
 /// Voxel-grid centroids and OR-ed view masks, in lexicographic voxel order.
 #[pyfunction]
-fn voxelize<'py>(py: Python<'py>, points: &Bound<'py, PyAny>, view_mask: &Bound<'py, PyAny>, voxel_size: f64) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyArray1<u8>>)> {
+fn voxelize<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    view_mask: &Bound<'py, PyAny>,
+    voxel_size: f64,
+) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyArray1<u8>>)> {
     let p = points_arg(points, "points")?;
     let m = mask_arg(view_mask, p.shape()[0])?;
     let (pts, masks) = (as_points(&p), m.as_slice().expect("contiguity checked"));
-    let v = py.detach(|| cloud::voxelize(pts, masks, voxel_size)).map_err(to_py)?;
-    Ok((points_to_array(&v.points).into_pyarray(py), Array1::from(v.view_mask).into_pyarray(py)))
+    let v = py
+        .detach(|| cloud::voxelize(pts, masks, voxel_size))
+        .map_err(to_py)?;
+    Ok((
+        points_to_array(&v.points).into_pyarray(py),
+        Array1::from(v.view_mask).into_pyarray(py),
+    ))
 }
 
 /// PCA normals over the k nearest neighbours, facing the lowest camera in each view mask.
 #[pyfunction]
 #[pyo3(signature = (points, view_mask, camera_positions, k=30))]
-fn estimate_normals<'py>(py: Python<'py>, points: &Bound<'py, PyAny>, view_mask: &Bound<'py, PyAny>, camera_positions: &Bound<'py, PyAny>, k: usize) -> PyResult<Bound<'py, PyArray2<f32>>> {
+fn estimate_normals<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    view_mask: &Bound<'py, PyAny>,
+    camera_positions: &Bound<'py, PyAny>,
+    k: usize,
+) -> PyResult<Bound<'py, PyArray2<f32>>> {
     let p = points_arg(points, "points")?;
     let m = mask_arg(view_mask, p.shape()[0])?;
     let eyes = vec3_arg(camera_positions, "camera_positions")?;
     let (pts, masks) = (as_points(&p), m.as_slice().expect("contiguity checked"));
-    let n = py.detach(|| normals::estimate_normals(pts, masks, &eyes, k)).map_err(to_py)?;
+    let n = py
+        .detach(|| normals::estimate_normals(pts, masks, &eyes, k))
+        .map_err(to_py)?;
     Ok(points_to_array(&n).into_pyarray(py))
 }
 
 /// The first `min(n_samples, n_points)` indices of the seeded hash order.
 #[pyfunction]
-fn draw_samples<'py>(py: Python<'py>, n_points: usize, n_samples: usize, seed: u64) -> Bound<'py, PyArray1<i64>> {
-    let s: Vec<i64> = frames::draw_samples(n_points, n_samples, seed).into_iter().map(|i| i as i64).collect();
+fn draw_samples<'py>(
+    py: Python<'py>,
+    n_points: usize,
+    n_samples: usize,
+    seed: u64,
+) -> Bound<'py, PyArray1<i64>> {
+    let s: Vec<i64> = frames::draw_samples(n_points, n_samples, seed)
+        .into_iter()
+        .map(|i| i as i64)
+        .collect();
     Array1::from(s).into_pyarray(py)
 }
 
 fn indices_arg(obj: &Bound<'_, PyAny>, arg: &str, n: usize) -> PyResult<Vec<usize>> {
-    let a: PyReadonlyArray1<'_, i64> = array_arg!(obj, PyArray1<i64>, arg, "an int64 array of shape (S,)");
+    let a: PyReadonlyArray1<'_, i64> =
+        array_arg!(obj, PyArray1<i64>, arg, "an int64 array of shape (S,)");
     a.as_slice()
         .expect("contiguity checked")
         .iter()
@@ -241,7 +371,10 @@ fn indices_arg(obj: &Bound<'_, PyAny>, arg: &str, n: usize) -> PyResult<Vec<usiz
             if i >= 0 && (i as usize) < n {
                 Ok(i as usize)
             } else {
-                Err(arg_err(arg, format!("index {i} out of range for {n} points")))
+                Err(arg_err(
+                    arg,
+                    format!("index {i} out of range for {n} points"),
+                ))
             }
         })
         .collect()
@@ -250,18 +383,28 @@ fn indices_arg(obj: &Bound<'_, PyAny>, arg: &str, n: usize) -> PyResult<Vec<usiz
 /// Samples with more than `min_neighbours` other points within `radius`.
 #[pyfunction]
 #[pyo3(signature = (points, samples, min_neighbours=20, radius=0.01))]
-fn filter_samples<'py>(py: Python<'py>, points: &Bound<'py, PyAny>, samples: &Bound<'py, PyAny>, min_neighbours: usize, radius: f64) -> PyResult<Bound<'py, PyArray1<i64>>> {
+fn filter_samples<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    samples: &Bound<'py, PyAny>,
+    min_neighbours: usize,
+    radius: f64,
+) -> PyResult<Bound<'py, PyArray1<i64>>> {
     let p = points_arg(points, "points")?;
     let pts = as_points(&p);
     pydesc_core_validate(pts)?;
     let s = indices_arg(samples, "samples", pts.len())?;
-    let kept = py.detach(|| frames::filter_samples(&KdTree::from_f32(pts), &s, min_neighbours, radius));
+    let kept =
+        py.detach(|| frames::filter_samples(&KdTree::from_f32(pts), &s, min_neighbours, radius));
     Ok(Array1::from(kept.into_iter().map(|i| i as i64).collect::<Vec<_>>()).into_pyarray(py))
 }
 
 fn pydesc_core_validate(pts: &[[f32; 3]]) -> PyResult<()> {
     if let Some(i) = pts.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
-        return Err(arg_err("points", format!("point {i} is not finite: {:?}", pts[i])));
+        return Err(arg_err(
+            "points",
+            format!("point {i} is not finite: {:?}", pts[i]),
+        ));
     }
     Ok(())
 }
@@ -276,13 +419,22 @@ fn frames_to_array(frames: &[LocalFrame]) -> Array3<f64> {
 /// Local frames `(S, 3, 3)` (columns normal, binormal, curvature axis) and a validity mask.
 #[pyfunction]
 #[pyo3(signature = (points, normals, samples, radius=0.01))]
-fn local_frames<'py>(py: Python<'py>, points: &Bound<'py, PyAny>, normals: &Bound<'py, PyAny>, samples: &Bound<'py, PyAny>, radius: f64) -> PyResult<(Bound<'py, PyArray3<f64>>, Bound<'py, PyArray1<bool>>)> {
+fn local_frames<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    normals: &Bound<'py, PyAny>,
+    samples: &Bound<'py, PyAny>,
+    radius: f64,
+) -> PyResult<(Bound<'py, PyArray3<f64>>, Bound<'py, PyArray1<bool>>)> {
     let p = points_arg(points, "points")?;
     let n = points_arg(normals, "normals")?;
     let (pts, nrm) = (as_points(&p), as_points(&n));
     pydesc_core_validate(pts)?;
     if nrm.len() != pts.len() {
-        return Err(arg_err("normals", format!("has {} rows for {} points", nrm.len(), pts.len())));
+        return Err(arg_err(
+            "normals",
+            format!("has {} rows for {} points", nrm.len(), pts.len()),
+        ));
     }
     let s = indices_arg(samples, "samples", pts.len())?;
     let frames = py.detach(|| frames::local_frames(&KdTree::from_f32(pts), nrm, &s, radius));
@@ -298,7 +450,10 @@ fn local_frames<'py>(py: Python<'py>, points: &Bound<'py, PyAny>, normals: &Boun
             })
         })
         .collect();
-    Ok((frames_to_array(&filled).into_pyarray(py), Array1::from(valid).into_pyarray(py)))
+    Ok((
+        frames_to_array(&filled).into_pyarray(py),
+        Array1::from(valid).into_pyarray(py),
+    ))
 }
 
 fn nalgebra_zero() -> pydesc_core_vec {
@@ -316,8 +471,14 @@ fn params_from_dict(d: Option<&Bound<'_, PyDict>>) -> PyResult<CandidateParams> 
     let mut h = HandGeometry::default();
     for (k, v) in d.iter() {
         let key: String = k.extract()?;
-        let f = || -> PyResult<f64> { v.extract::<f64>().map_err(|_| arg_err("params", format!("`{key}` must be a number"))) };
-        let u = || -> PyResult<usize> { v.extract::<usize>().map_err(|_| arg_err("params", format!("`{key}` must be a non-negative integer"))) };
+        let f = || -> PyResult<f64> {
+            v.extract::<f64>()
+                .map_err(|_| arg_err("params", format!("`{key}` must be a number")))
+        };
+        let u = || -> PyResult<usize> {
+            v.extract::<usize>()
+                .map_err(|_| arg_err("params", format!("`{key}` must be a non-negative integer")))
+        };
         match key.as_str() {
             "finger_width" => h.finger_width = f()?,
             "outer_width" => h.outer_width = f()?,
@@ -338,7 +499,11 @@ fn params_from_dict(d: Option<&Bound<'_, PyDict>>) -> PyResult<CandidateParams> 
             "min_width" => p.min_width = f()?,
             "max_width" => p.max_width = f()?,
             "table_z" => p.table_z = f()?,
-            "check_cloud_collision" => p.check_cloud_collision = v.extract::<bool>().map_err(|_| arg_err("params", "`check_cloud_collision` must be a bool"))?,
+            "check_cloud_collision" => {
+                p.check_cloud_collision = v
+                    .extract::<bool>()
+                    .map_err(|_| arg_err("params", "`check_cloud_collision` must be a bool"))?
+            }
             other => return Err(arg_err("params", format!("unknown parameter `{other}`"))),
         }
     }
@@ -351,12 +516,30 @@ fn hands_to_dict<'py>(py: Python<'py>, hands: &[Hand]) -> PyResult<Bound<'py, Py
     let d = PyDict::new(py);
     let poses: Vec<_> = hands.iter().map(|h| h.pose()).collect();
     d.set_item("poses", matrix_to_array(&poses).into_pyarray(py))?;
-    d.set_item("widths", Array1::from_iter(hands.iter().map(|h| h.width)).into_pyarray(py))?;
-    d.set_item("sample", Array1::from_iter(hands.iter().map(|h| h.sample as i64)).into_pyarray(py))?;
-    d.set_item("orientation", Array1::from_iter(hands.iter().map(|h| h.orientation as i64)).into_pyarray(py))?;
-    d.set_item("family", Array1::from_iter(hands.iter().map(|h| h.family as i64)).into_pyarray(py))?;
-    d.set_item("bite", Array1::from_iter(hands.iter().map(|h| h.bite)).into_pyarray(py))?;
-    d.set_item("is_twin", Array1::from_iter(hands.iter().map(|h| h.is_twin)).into_pyarray(py))?;
+    d.set_item(
+        "widths",
+        Array1::from_iter(hands.iter().map(|h| h.width)).into_pyarray(py),
+    )?;
+    d.set_item(
+        "sample",
+        Array1::from_iter(hands.iter().map(|h| h.sample as i64)).into_pyarray(py),
+    )?;
+    d.set_item(
+        "orientation",
+        Array1::from_iter(hands.iter().map(|h| h.orientation as i64)).into_pyarray(py),
+    )?;
+    d.set_item(
+        "family",
+        Array1::from_iter(hands.iter().map(|h| h.family as i64)).into_pyarray(py),
+    )?;
+    d.set_item(
+        "bite",
+        Array1::from_iter(hands.iter().map(|h| h.bite)).into_pyarray(py),
+    )?;
+    d.set_item(
+        "is_twin",
+        Array1::from_iter(hands.iter().map(|h| h.is_twin)).into_pyarray(py),
+    )?;
     Ok(d)
 }
 
@@ -377,24 +560,45 @@ fn hand_search<'py>(
     let pts = as_points(&sp);
     pydesc_core_validate(pts)?;
     let samples = vec3_arg(sample_points, "sample_points")?;
-    let fr: PyReadonlyArray3<'_, f64> = array_arg!(frames, PyArray3<f64>, "frames", "a float64 array of shape (S, 3, 3)");
+    let fr: PyReadonlyArray3<'_, f64> = array_arg!(
+        frames,
+        PyArray3<f64>,
+        "frames",
+        "a float64 array of shape (S, 3, 3)"
+    );
     if fr.shape()[1] != 3 || fr.shape()[2] != 3 || fr.shape()[0] != samples.len() {
-        return Err(arg_err("frames", format!("expected shape ({}, 3, 3), got {:?}", samples.len(), fr.shape())));
+        return Err(arg_err(
+            "frames",
+            format!(
+                "expected shape ({}, 3, 3), got {:?}",
+                samples.len(),
+                fr.shape()
+            ),
+        ));
     }
     let flat = fr.as_slice().expect("contiguity checked");
     if flat.iter().any(|v| !v.is_finite()) {
         return Err(arg_err("frames", "contains non-finite values"));
     }
-    let idx: PyReadonlyArray1<'_, i64> = array_arg!(sample_point_index, PyArray1<i64>, "sample_point_index", "an int64 array of shape (S,)");
+    let idx: PyReadonlyArray1<'_, i64> = array_arg!(
+        sample_point_index,
+        PyArray1<i64>,
+        "sample_point_index",
+        "an int64 array of shape (S,)"
+    );
     let idx: Vec<usize> = idx
         .as_slice()
         .expect("contiguity checked")
         .iter()
-        .map(|&i| usize::try_from(i).map_err(|_| arg_err("sample_point_index", "indices must be >= 0")))
+        .map(|&i| {
+            usize::try_from(i).map_err(|_| arg_err("sample_point_index", "indices must be >= 0"))
+        })
         .collect::<PyResult<_>>()?;
     let lf: Vec<LocalFrame> = (0..samples.len())
         .map(|s| {
-            let col = |c: usize| nalgebra::Vector3::new(flat[s * 9 + c], flat[s * 9 + 3 + c], flat[s * 9 + 6 + c]);
+            let col = |c: usize| {
+                nalgebra::Vector3::new(flat[s * 9 + c], flat[s * 9 + 3 + c], flat[s * 9 + 6 + c])
+            };
             LocalFrame {
                 sample: nalgebra::Vector3::from(samples[s]),
                 normal: col(0),
@@ -412,16 +616,27 @@ fn hand_search<'py>(
 /// The whole GPD-style sampler on a processed cloud; returns a dict of arrays.
 #[pyfunction]
 #[pyo3(signature = (points, normals, seed, params=None))]
-fn sample_grasp_candidates<'py>(py: Python<'py>, points: &Bound<'py, PyAny>, normals: &Bound<'py, PyAny>, seed: u64, params: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyDict>> {
+fn sample_grasp_candidates<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    normals: &Bound<'py, PyAny>,
+    seed: u64,
+    params: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyDict>> {
     let p = params_from_dict(params)?;
     let pa = points_arg(points, "points")?;
     let na = points_arg(normals, "normals")?;
     let (pts, nrm) = (as_points(&pa), as_points(&na));
-    let c = py.detach(|| candidates::sample_grasp_candidates(pts, nrm, seed, &p)).map_err(to_py)?;
+    let c = py
+        .detach(|| candidates::sample_grasp_candidates(pts, nrm, seed, &p))
+        .map_err(to_py)?;
     let d = hands_to_dict(py, &c.hands)?;
     let sample_index: Vec<i64> = c.hands.iter().map(|h| c.samples[h.sample] as i64).collect();
     d.set_item("sample_index", Array1::from(sample_index).into_pyarray(py))?;
-    d.set_item("samples", Array1::from_iter(c.samples.iter().map(|&i| i as i64)).into_pyarray(py))?;
+    d.set_item(
+        "samples",
+        Array1::from_iter(c.samples.iter().map(|&i| i as i64)).into_pyarray(py),
+    )?;
     d.set_item("frames", frames_to_array(&c.frames).into_pyarray(py))?;
     Ok(d)
 }
@@ -443,7 +658,12 @@ fn occupancy_grid<'py>(
 ) -> PyResult<Bound<'py, PyArray3<u8>>> {
     let pa = points_arg(points, "points")?;
     let pts = as_points(&pa);
-    let d: PyReadonlyArray3<'_, f32> = array_arg!(depth, PyArray3<f32>, "depth", "a float32 array of shape (V, H, W)");
+    let d: PyReadonlyArray3<'_, f32> = array_arg!(
+        depth,
+        PyArray3<f32>,
+        "depth",
+        "a float32 array of shape (V, H, W)"
+    );
     let cams = cameras_arg(camera_poses)?;
     let intr = intrinsics_arg(intrinsics)?;
     let dflat = d.as_slice().expect("contiguity checked");
@@ -451,7 +671,9 @@ fn occupancy_grid<'py>(
         .detach(|| OccupancyGrid::from_views(pts, dflat, &intr, &cams, lo, hi, voxel, max_depth))
         .map_err(to_py)?;
     let [nx, ny, nz] = grid.dims;
-    Ok(Array3::from_shape_vec((nx, ny, nz), grid.cells).expect("sizes agree").into_pyarray(py))
+    Ok(Array3::from_shape_vec((nx, ny, nz), grid.cells)
+        .expect("sizes agree")
+        .into_pyarray(py))
 }
 
 /// Grasp descriptors `(M, C, R, R)`: C = 12, or 15 with an occupancy grid (`grid`, `grid_lo`, `grid_voxel`).
@@ -478,15 +700,31 @@ fn render_descriptors<'py>(
     let na = points_arg(normals, "normals")?;
     let (pts, nrm) = (as_points(&pa), as_points(&na));
     let ms = poses_arg(poses, "poses")?;
-    let poses: Vec<Pose> = ms.iter().map(|m| Pose::from_matrix("poses", m)).collect::<Result<_, _>>().map_err(to_py)?;
-    let centres = ball_centers.map(|c| vec3_arg(c, "ball_centers")).transpose()?;
+    let poses: Vec<Pose> = ms
+        .iter()
+        .map(|m| Pose::from_matrix("poses", m))
+        .collect::<Result<_, _>>()
+        .map_err(to_py)?;
+    let centres = ball_centers
+        .map(|c| vec3_arg(c, "ball_centers"))
+        .transpose()?;
     let occupancy = match grid {
         None => None,
         Some(g) => {
-            let a: PyReadonlyArray3<'_, u8> = array_arg!(g, PyArray3<u8>, "grid", "a uint8 array of shape (nx, ny, nz)");
+            let a: PyReadonlyArray3<'_, u8> = array_arg!(
+                g,
+                PyArray3<u8>,
+                "grid",
+                "a uint8 array of shape (nx, ny, nz)"
+            );
             let s = a.shape();
-            if !(grid_voxel.is_finite() && grid_voxel > 0.0) || grid_lo.iter().any(|v| !v.is_finite()) {
-                return Err(arg_err("grid_voxel", "grid_voxel must be > 0 and grid_lo finite"));
+            if !(grid_voxel.is_finite() && grid_voxel > 0.0)
+                || grid_lo.iter().any(|v| !v.is_finite())
+            {
+                return Err(arg_err(
+                    "grid_voxel",
+                    "grid_voxel must be > 0 and grid_lo finite",
+                ));
             }
             Some(OccupancyGrid {
                 lo: grid_lo,
@@ -497,22 +735,43 @@ fn render_descriptors<'py>(
         }
     };
     let p = DescriptorParams {
-        volume: Volume { lo: volume_lo, hi: volume_hi },
+        volume: Volume {
+            lo: volume_lo,
+            hi: volume_hi,
+        },
         resolution,
         ball_radius,
         unknown_lattice,
     };
     let n = poses.len();
     let images = py
-        .detach(|| descriptor::render_descriptors(pts, nrm, &poses, centres.as_deref(), occupancy.as_ref(), &p))
+        .detach(|| {
+            descriptor::render_descriptors(
+                pts,
+                nrm,
+                &poses,
+                centres.as_deref(),
+                occupancy.as_ref(),
+                &p,
+            )
+        })
         .map_err(to_py)?;
-    let c = if occupancy.is_some() { descriptor::CHANNELS_WITH_UNKNOWN } else { descriptor::CHANNELS };
+    let c = if occupancy.is_some() {
+        descriptor::CHANNELS_WITH_UNKNOWN
+    } else {
+        descriptor::CHANNELS
+    };
     let shape = (n, c, resolution, resolution);
     if as_uint8 {
         let bytes = py.detach(|| descriptor::to_u8(&images));
-        Ok(Array4::from_shape_vec(shape, bytes).expect("sizes agree").into_pyarray(py).into_any())
+        Ok(Array4::from_shape_vec(shape, bytes)
+            .expect("sizes agree")
+            .into_pyarray(py)
+            .into_any())
     } else {
-        let arr: Bound<'py, PyArray4<f32>> = Array4::from_shape_vec(shape, images).expect("sizes agree").into_pyarray(py);
+        let arr: Bound<'py, PyArray4<f32>> = Array4::from_shape_vec(shape, images)
+            .expect("sizes agree")
+            .into_pyarray(py);
         Ok(arr.into_any())
     }
 }
