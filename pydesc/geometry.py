@@ -279,6 +279,21 @@ class Cloud:
     camera_positions: NDArray[np.float64]
     """``(V, 3)`` eyes of the views."""
 
+    def __post_init__(self) -> None:
+        # Coerce once so that every consumer gets contiguous float32 / uint8 arrays.
+        pts = _points(self.points, "cloud.points")
+        nrm = _points(self.normals, "cloud.normals")
+        mask = _array(self.view_mask, "cloud.view_mask", np.uint8, (None,))
+        eyes = _array(self.camera_positions, "cloud.camera_positions", np.float64, (None, 3))
+        if not (len(pts) == len(nrm) == len(mask)):
+            raise GeometryError(
+                f"invalid argument `cloud`: {len(pts)} points, {len(nrm)} normals, {len(mask)} view masks"
+            )
+        object.__setattr__(self, "points", pts)
+        object.__setattr__(self, "normals", nrm)
+        object.__setattr__(self, "view_mask", mask)
+        object.__setattr__(self, "camera_positions", eyes)
+
     def __len__(self) -> int:
         return int(self.points.shape[0])
 
