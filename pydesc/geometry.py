@@ -377,7 +377,11 @@ def render_depth(
         if mesh_poses is None
         else _poses(mesh_poses, "mesh_poses")
     )
-    cams = camera_poses(sensor) if camera_poses_override is None else _poses(camera_poses_override, "camera_poses")
+    cams = (
+        camera_poses(sensor)
+        if camera_poses_override is None
+        else _poses(camera_poses_override, "camera_poses")
+    )
     depth, points, view_index, mesh_index = _core.render_depth(
         verts,
         tris,
@@ -454,7 +458,9 @@ def sample_grasp_candidates(
 ) -> GraspCandidates:
     """GPD-style grasp candidates on a processed cloud (DESIGN.md §3), hands and twins."""
     if not isinstance(cloud, Cloud):
-        raise GeometryError(f"invalid argument `cloud`: expected a pydesc.geometry.Cloud, got {type(cloud).__name__}")
+        raise GeometryError(
+            f"invalid argument `cloud`: expected a pydesc.geometry.Cloud, got {type(cloud).__name__}"
+        )
     out = _core.sample_grasp_candidates(cloud.points, cloud.normals, int(seed), config.as_params())
     return GraspCandidates(
         poses=out["poses"],
@@ -470,7 +476,9 @@ def sample_grasp_candidates(
     )
 
 
-def occupancy_grid(views: DepthViews, cloud: Cloud, config: DescriptorConfig = DescriptorConfig()) -> OccupancyGrid:
+def occupancy_grid(
+    views: DepthViews, cloud: Cloud, config: DescriptorConfig = DescriptorConfig()
+) -> OccupancyGrid:
     """Unknown/free/occupied grid by ray traversal from each camera through the voxel grid."""
     cells = _core.occupancy_grid(
         cloud.points,
@@ -481,7 +489,7 @@ def occupancy_grid(views: DepthViews, cloud: Cloud, config: DescriptorConfig = D
         tuple(config.grid_hi),
         config.grid_voxel_m,
     )
-    return OccupancyGrid(cells, tuple(config.grid_lo), config.grid_voxel_m)
+    return OccupancyGrid(cells, config.grid_lo, config.grid_voxel_m)
 
 
 def render_descriptors(

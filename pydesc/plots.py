@@ -190,7 +190,9 @@ def plot_grasps(
     extent_points = [shown_cloud]
     if segments.size:
         extent_points.append(segments.reshape(-1, 3))
-    stacked = np.concatenate(extent_points, axis=0) if any(len(p) for p in extent_points) else np.zeros((1, 3))
+    stacked = (
+        np.concatenate(extent_points, axis=0) if any(len(p) for p in extent_points) else np.zeros((1, 3))
+    )
     lo_xyz, hi_xyz = stacked.min(axis=0), stacked.max(axis=0)
     centre = 0.5 * (lo_xyz + hi_xyz)
     half_range = max(0.5 * float(np.max(hi_xyz - lo_xyz)), 0.02) * 1.05
@@ -206,8 +208,9 @@ def plot_grasps(
     n_panels = len(views)
     colorbar_width = 0.9 if norm is not None else 0.0
     figure, _ = _new_figure(4.6 * n_panels + colorbar_width, 4.9)
-    figure.subplots_adjust(left=0.01, right=0.99 if norm is None else 0.93, bottom=0.02, top=0.86,
-                           wspace=0.08)
+    figure.subplots_adjust(
+        left=0.01, right=0.99 if norm is None else 0.93, bottom=0.02, top=0.86, wspace=0.08
+    )
     axes = []
     for k, (label, elevation, azimuth, view_centre, view_half) in enumerate(views):
         # Fixed draw order (cloud, hands, highlight) instead of mplot3d's depth sorting, so the
@@ -220,18 +223,29 @@ def plot_grasps(
         else:
             drawn = shown_cloud
         if drawn.shape[0]:
-            ax.scatter(drawn[:, 0], drawn[:, 1], drawn[:, 2], s=1.5, c="0.55", alpha=0.6,
-                       depthshade=False, linewidths=0, zorder=1)
+            ax.scatter(
+                drawn[:, 0],
+                drawn[:, 1],
+                drawn[:, 2],
+                s=1.5,
+                c="0.55",
+                alpha=0.6,
+                depthshade=False,
+                linewidths=0,
+                zorder=1,
+            )
         for local_index, hand_index in enumerate(chosen):
             if hand_index == highlight:
                 continue
-            colour = cmap(norm(scores[hand_index])) if norm is not None else "tab:blue"
-            ax.add_collection3d(Line3DCollection(segments[local_index], colors=[colour], linewidths=1.4,
-                                                 zorder=2))
+            colour = cmap(norm(scores[hand_index])) if norm is not None and scores is not None else "tab:blue"
+            ax.add_collection3d(
+                Line3DCollection(segments[local_index], colors=[colour], linewidths=1.4, zorder=2)
+            )
         if highlight is not None:
             local_index = int(np.nonzero(chosen == highlight)[0][0])
-            ax.add_collection3d(Line3DCollection(segments[local_index], colors=["red"], linewidths=3.0,
-                                                 zorder=3))
+            ax.add_collection3d(
+                Line3DCollection(segments[local_index], colors=["red"], linewidths=3.0, zorder=3)
+            )
         _set_equal_limits(ax, view_centre, view_half)
         ax.view_init(elev=elevation, azim=azimuth)
         ax.set_xlabel("x [m]", fontsize=8)
@@ -294,8 +308,9 @@ def plot_descriptor(image: ArrayLike, path: PathLike, title: str | None = None) 
     channel_names = list(_CHANNEL_NAMES) + (["unknown"] if has_unknown else []) + ["normals as RGB"]
     n_cols = len(channel_names)
     figure, _ = _new_figure(2.1 * n_cols + 1.0, 2.25 * 3 + (0.5 if title else 0.2))
-    grid = figure.add_gridspec(3, n_cols, left=0.08, right=0.9, top=0.9 if title else 0.94,
-                               bottom=0.03, wspace=0.08, hspace=0.25)
+    grid = figure.add_gridspec(
+        3, n_cols, left=0.08, right=0.9, top=0.9 if title else 0.94, bottom=0.03, wspace=0.08, hspace=0.25
+    )
     grey_image = None
     for row in range(3):
         base = 4 * row

@@ -26,7 +26,8 @@ the docstring of the function concerned (search for "Interpretation").  The main
 from __future__ import annotations
 
 import math
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -155,9 +156,9 @@ def look_at(eye: Sequence[float], target: Sequence[float]) -> np.ndarray:
     Interpretation: a line of sight parallel to world z (|f x z| < 1e-12) is rejected with
     ``ValueError`` (the document's construction is undefined there).
     """
-    eye = _f64(eye).reshape(3)
-    target = _f64(target).reshape(3)
-    f = target - eye
+    eye_w = _f64(eye).reshape(3)
+    target_w = _f64(target).reshape(3)
+    f = target_w - eye_w
     nf = np.linalg.norm(f)
     if nf == 0.0:
         raise ValueError("eye and target coincide")
@@ -172,7 +173,7 @@ def look_at(eye: Sequence[float], target: Sequence[float]) -> np.ndarray:
     T[:3, 0] = r
     T[:3, 1] = down
     T[:3, 2] = f
-    T[:3, 3] = eye
+    T[:3, 3] = eye_w
     return T
 
 
@@ -187,15 +188,15 @@ def paper_camera_poses(
     eye = target + distance * (cos el cos az, cos el sin az, sin el), angles converted with
     ``np.deg2rad``; each camera looks at ``target`` (``look_at``).  Metres, degrees.
     """
-    target = _f64(target).reshape(3)
+    target_w = _f64(target).reshape(3)
     el = np.deg2rad(float(elevation_deg))
     poses = []
     for az_deg in azimuths_deg:
         az = np.deg2rad(float(az_deg))
-        eye = target + float(distance) * np.array(
+        eye = target_w + float(distance) * np.array(
             [np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)]
         )
-        poses.append(look_at(eye, target))
+        poses.append(look_at(eye.tolist(), target_w.tolist()))
     return np.array(poses).reshape(-1, 4, 4)
 
 
@@ -218,9 +219,7 @@ def _world_triangles(
     return np.concatenate(tris, axis=0), np.concatenate(ids)
 
 
-def _moller_trumbore(
-    origin: np.ndarray, dirs: np.ndarray, tris: np.ndarray, max_depth: float
-) -> np.ndarray:
+def _moller_trumbore(origin: np.ndarray, dirs: np.ndarray, tris: np.ndarray, max_depth: float) -> np.ndarray:
     """Ray parameter of every (ray, triangle) pair, ``inf`` where missed.
 
     origin (3,), dirs (W, 3) (not normalised), tris (F, 3, 3). Returns (W, F).
@@ -273,7 +272,8 @@ def ray_cast_depth(
         hit points, ``view_index`` (P,) int64, ``mesh_index`` (P,) int64.  Points are emitted
         view by view, row-major (v then u).
 
-    Pixel (v, u) has ray ``d_cam = ((u + 0.5 - cx)/fx, (v + 0.5 - cy)/fy, 1)`` (pixel centres); depth = ray parameter t.
+    Pixel (v, u) has ray ``d_cam = ((u + 0.5 - cx)/fx, (v + 0.5 - cy)/fy, 1)`` (pixel
+    centres); depth = ray parameter t.
     Interpretation: Möller–Trumbore with det == 0 exactly a miss, inclusive barycentric bounds,
     hit iff 1e-9 < t <= max_depth; equal minimum t on several triangles -> lowest (mesh,
     triangle) index gives ``mesh_index``.  With noise, depth_n = t + sigma*g (float64), a pixel
@@ -626,9 +626,12 @@ def _cloud_collides(points: np.ndarray, R: np.ndarray, o: np.ndarray, p: dict) -
     e = COLLISION_MARGIN
     for (x0, x1), (y0, y1), (z0, z1) in _hand_boxes(p):
         inside = (
-            (q[:, 0] > x0 + e) & (q[:, 0] < x1 - e)
-            & (q[:, 1] > y0 + e) & (q[:, 1] < y1 - e)
-            & (q[:, 2] > z0 + e) & (q[:, 2] < z1 - e)
+            (q[:, 0] > x0 + e)
+            & (q[:, 0] < x1 - e)
+            & (q[:, 1] > y0 + e)
+            & (q[:, 1] < y1 - e)
+            & (q[:, 2] > z0 + e)
+            & (q[:, 2] < z1 - e)
         )
         if inside.any():
             return True
@@ -658,8 +661,10 @@ def _search_one(q_slab: np.ndarray, p: dict) -> tuple[float, int, float] | None:
     L, Rt = _finger_bounds(p)
     top, bottom = beta, beta - depth
     reg = (
-        (q_slab[:, 0] > bottom) & (q_slab[:, 0] < top)
-        & (q_slab[:, 1] > L[jstar] + fw) & (q_slab[:, 1] < Rt[jstar])
+        (q_slab[:, 0] > bottom)
+        & (q_slab[:, 0] < top)
+        & (q_slab[:, 1] > L[jstar] + fw)
+        & (q_slab[:, 1] < Rt[jstar])
     )
     if not reg.any():
         return None
@@ -874,7 +879,7 @@ def render_descriptors(
     use_ball = ball_centers is not None and ball_radius is not None
     if use_ball:
         centers = _f64(ball_centers).reshape(-1, 3)
-        br2 = float(ball_radius) ** 2
+        br2 = float(ball_radius) ** 2  # type: ignore[arg-type]  # use_ball implies not None
     out = np.zeros((len(poses), 12, Rr, Rr), dtype=np.float32)
     for h, T in enumerate(poses):
         Rm, o = T[:3, :3], T[:3, 3]
@@ -994,7 +999,7 @@ def occupancy_grid(
     b = _f64(bounds).reshape(3, 2)
     lo = b[:, 0].copy()
     voxel = float(voxel)
-    shape = grid_shape(b, voxel)
+    shape = grid_shape(b.tolist(), voxel)
     grid = np.zeros(shape, dtype=np.int8)
     width, height, fx, fy, cx, cy = intrinsics
     width, height = int(width), int(height)
@@ -1057,7 +1062,9 @@ def render_descriptors_15(
     glo = gb[:, 0].copy()
     grid = np.asarray(grid)
     shape = grid.shape
-    axes = [vol[a, 0] + (np.arange(Lt, dtype=np.float64) + 0.5) * (vol[a, 1] - vol[a, 0]) / Lt for a in range(3)]
+    axes = [
+        vol[a, 0] + (np.arange(Lt, dtype=np.float64) + 0.5) * (vol[a, 1] - vol[a, 0]) / Lt for a in range(3)
+    ]
     X, Y, Z = np.meshgrid(axes[0], axes[1], axes[2], indexing="ij")
     qlat = np.stack([X, Y, Z], axis=-1).reshape(-1, 3)  # (L^3, 3), (ix, iy, iz) C order
     rc = (np.arange(Rr) * Lt) // Rr

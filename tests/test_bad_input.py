@@ -42,7 +42,12 @@ def test_empty_and_single_point_clouds():
         g.sample_grasp_candidates(g.Cloud(empty, empty, np.zeros(0, np.uint8), np.zeros((1, 3))))
     one = np.zeros((1, 3), np.float32)
     # A single point is a valid (if useless) cloud for sampling and descriptors: no hands, zeros.
-    assert len(g.sample_grasp_candidates(g.Cloud(one, one + [[0, 0, 1]], np.ones(1, np.uint8), np.zeros((1, 3))))) == 0
+    assert (
+        len(
+            g.sample_grasp_candidates(g.Cloud(one, one + [[0, 0, 1]], np.ones(1, np.uint8), np.zeros((1, 3))))
+        )
+        == 0
+    )
     img = g.render_descriptors(g.Cloud(empty, empty, np.zeros(0, np.uint8), np.zeros((1, 3))), np.eye(4))
     assert img.shape == (1, 12, 60, 60) and not img.any()
     vox, masks = g.voxelize(empty)
@@ -106,7 +111,9 @@ def test_bad_images_and_poses():
     skew[0, 1] = 0.5
     with pytest.raises(g.GeometryError, match="mesh_poses"):
         g.render_depth([(v, f)], skew)
-    cloud = g.Cloud(np.zeros((3, 3), np.float32), np.zeros((3, 3), np.float32), np.ones(3, np.uint8), np.zeros((1, 3)))
+    cloud = g.Cloud(
+        np.zeros((3, 3), np.float32), np.zeros((3, 3), np.float32), np.ones(3, np.uint8), np.zeros((1, 3))
+    )
     with pytest.raises(g.GeometryError, match="poses"):
         g.render_descriptors(cloud, np.full((4, 4), np.nan))
     with pytest.raises(g.GeometryError, match="poses.*shape"):
@@ -116,7 +123,9 @@ def test_bad_images_and_poses():
 
 
 def test_bad_configs():
-    cloud = g.Cloud(np.zeros((3, 3), np.float32), np.zeros((3, 3), np.float32), np.ones(3, np.uint8), np.zeros((1, 3)))
+    cloud = g.Cloud(
+        np.zeros((3, 3), np.float32), np.zeros((3, 3), np.float32), np.ones(3, np.uint8), np.zeros((1, 3))
+    )
     with pytest.raises(g.GeometryError, match="p_lip"):
         g.sample_grasp_candidates(cloud, g.CandidateConfig(p_lip=1.5))
     with pytest.raises(g.GeometryError, match="search_radius"):

@@ -17,7 +17,9 @@ def scene(request, bottle_scene, mug_scene):
 
 def test_ray_cast_matches_reference(bottle_scene):
     meshes, views, _ = bottle_scene
-    r = ref.ray_cast_depth(meshes, np.repeat(np.eye(4)[None], 2, 0), views.camera_poses, 48, 48, 82.5, 82.5, 24, 24)
+    r = ref.ray_cast_depth(
+        meshes, np.repeat(np.eye(4)[None], 2, 0), views.camera_poses, 48, 48, 82.5, 82.5, 24, 24
+    )
     small = g.render_depth(
         meshes, sensor=g.SensorConfig(intrinsics=g.CameraIntrinsics(48, 48, 82.5, 82.5, 24.0, 24.0))
     )
@@ -107,7 +109,9 @@ def test_descriptors_match_reference(scene):
     _, _, cloud = scene
     cand = g.sample_grasp_candidates(cloud, g.CandidateConfig(n_samples=30), seed=4)
     poses = cand.poses[:24]
-    _compare_images(g.render_descriptors(cloud, poses), ref.render_descriptors(cloud.points, cloud.normals, poses))
+    _compare_images(
+        g.render_descriptors(cloud, poses), ref.render_descriptors(cloud.points, cloud.normals, poses)
+    )
     lv = g.DescriptorConfig(volume="large")
     _compare_images(
         g.render_descriptors(cloud, poses, lv),
@@ -121,12 +125,23 @@ def test_occupancy_and_unknown_channels_match_reference(bottle_scene):
     views = g.render_depth(meshes, sensor=sensor)
     keep = g.crop(views.points)
     pts = views.points[keep]
-    config = g.DescriptorConfig(unknown_space=True, grid_lo=(-0.1, -0.1, 0.0), grid_hi=(0.1, 0.1, 0.25), grid_voxel_m=0.01)
-    cloud = g.Cloud(pts, np.tile(np.float32([0, 0, 1]), (len(pts), 1)), np.ones(len(pts), np.uint8), views.camera_positions)
+    config = g.DescriptorConfig(
+        unknown_space=True, grid_lo=(-0.1, -0.1, 0.0), grid_hi=(0.1, 0.1, 0.25), grid_voxel_m=0.01
+    )
+    cloud = g.Cloud(
+        pts,
+        np.tile(np.float32([0, 0, 1]), (len(pts), 1)),
+        np.ones(len(pts), np.uint8),
+        views.camera_positions,
+    )
     grid = g.occupancy_grid(views, cloud, config)
     want = ref.occupancy_grid(
-        pts, views.depth, views.camera_poses, sensor.intrinsics.as_tuple(),
-        bounds=((-0.1, 0.1), (-0.1, 0.1), (0.0, 0.25)), voxel=0.01,
+        pts,
+        views.depth,
+        views.camera_poses,
+        sensor.intrinsics.as_tuple(),
+        bounds=((-0.1, 0.1), (-0.1, 0.1), (0.0, 0.25)),
+        voxel=0.01,
     )
     assert grid.cells.shape == want.shape
     # DDA and the reference's interval test differ only for rays through voxel edges/corners.
@@ -136,14 +151,24 @@ def test_occupancy_and_unknown_channels_match_reference(bottle_scene):
     # voxel faces (where the two implementations may round differently).
     T = np.eye(4)
     a, b = 0.3, 0.2
-    Ry = np.array([[np.cos(np.pi / 2 + a), 0, np.sin(np.pi / 2 + a)], [0, 1, 0], [-np.sin(np.pi / 2 + a), 0, np.cos(np.pi / 2 + a)]])
+    Ry = np.array(
+        [
+            [np.cos(np.pi / 2 + a), 0, np.sin(np.pi / 2 + a)],
+            [0, 1, 0],
+            [-np.sin(np.pi / 2 + a), 0, np.cos(np.pi / 2 + a)],
+        ]
+    )
     Rz = np.array([[np.cos(b), -np.sin(b), 0], [np.sin(b), np.cos(b), 0], [0, 0, 1]])
     T[:3, :3] = Rz @ Ry
     T[:3, 3] = [0.013, -0.007, 0.2717]
     img = g.render_descriptors(cloud, T, config, grid)
     ref_img = ref.render_descriptors_15(
-        pts, cloud.normals, T[None], grid.cells.astype(np.int8),
-        ((-0.1, 0.1), (-0.1, 0.1), (0.0, 0.25)), 0.01,
+        pts,
+        cloud.normals,
+        T[None],
+        grid.cells.astype(np.int8),
+        ((-0.1, 0.1), (-0.1, 0.1), (0.0, 0.25)),
+        0.01,
     )
     assert img.shape == (1, 15, 60, 60)
     _compare_images(img, ref_img)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import os
 import subprocess
 import sys
@@ -13,7 +12,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pydesc import geometry as g
-from tests.conftest import SMALL_SENSOR
 
 
 def _rotation(rng: np.random.Generator) -> np.ndarray:
@@ -61,9 +59,13 @@ def _inside_hand(points: np.ndarray, T: np.ndarray, hand: g.HandGeometry) -> np.
     q = (points.astype(np.float64) - T[:3, 3]) @ T[:3, :3]
     half, e = hand.outer_width / 2, 1e-6
     slab = np.abs(q[:, 2]) < hand.half_height - e
-    finger = (q[:, 0] > e) & (q[:, 0] < hand.depth - e) & (
-        ((q[:, 1] > -half + e) & (q[:, 1] < -half + hand.finger_width - e))
-        | ((q[:, 1] > half - hand.finger_width + e) & (q[:, 1] < half - e))
+    finger = (
+        (q[:, 0] > e)
+        & (q[:, 0] < hand.depth - e)
+        & (
+            ((q[:, 1] > -half + e) & (q[:, 1] < -half + hand.finger_width - e))
+            | ((q[:, 1] > half - hand.finger_width + e) & (q[:, 1] < half - e))
+        )
     )
     palm = (q[:, 0] > -hand.palm_thickness + e) & (q[:, 0] < -e) & (np.abs(q[:, 1]) < half - e)
     return slab & (finger | palm)
@@ -82,7 +84,12 @@ def test_no_hand_intersects_the_cloud_and_constraints_hold(bottle_scene, mug_sce
         h = config.hand
         half = h.outer_width / 2
         corners = np.array(
-            [[x, y, z] for x in (-h.palm_thickness, 0.0, h.depth) for y in (-half, half) for z in (-h.half_height, h.half_height)]
+            [
+                [x, y, z]
+                for x in (-h.palm_thickness, 0.0, h.depth)
+                for y in (-half, half)
+                for z in (-h.half_height, h.half_height)
+            ]
         )
         world_z = cand.poses[:, 2, 3][:, None] + cand.poses[:, 2, :3] @ corners.T
         assert (world_z > config.table_z).all()
@@ -126,7 +133,14 @@ def test_identical_results_with_one_and_two_threads():
     outs = []
     for threads in ("1", "2", "2"):
         env = dict(os.environ, RAYON_NUM_THREADS=threads, PYTHONPATH=root)
-        res = subprocess.run([sys.executable, "-c", _THREAD_SCRIPT], env=env, cwd=root, capture_output=True, text=True, timeout=300)
+        res = subprocess.run(
+            [sys.executable, "-c", _THREAD_SCRIPT],
+            env=env,
+            cwd=root,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         assert res.returncode == 0, res.stderr
         outs.append(res.stdout.split())
     assert int(outs[0][1]) > 100

@@ -84,8 +84,8 @@ def test_mug_handle_outside_cavity_and_on_plus_x() -> None:
     h, r, wall = 0.10, 0.04, 0.005
     cup_v, cup_f = lt.cup_mesh(h, r, wall)
     vertices, faces = lt.mug_mesh(h, r, wall)
-    handle = vertices[len(cup_v):]
-    assert lt.is_closed(faces[len(cup_f):] - len(cup_v))
+    handle = vertices[len(cup_v) :]
+    assert lt.is_closed(faces[len(cup_f) :] - len(cup_v))
     assert handle[:, 0].min() >= r - wall - 1e-12  # never inside the cavity
     assert handle[:, 0].max() > r + 0.02  # sticks out on +x
     assert handle[:, 2].max() < h and handle[:, 2].min() > 0.0
@@ -108,7 +108,9 @@ def test_pose_matrix_and_transform() -> None:
     yaw_only = lt.pose_matrix(yaw=0.5 * math.pi)
     np.testing.assert_allclose(lt.transform_mesh([[1.0, 0.0, 0.0]], yaw_only), [[0.0, 1.0, 0.0]], atol=1e-12)
     roll_only = lt.pose_matrix(roll=0.5 * math.pi)
-    np.testing.assert_allclose(lt.transform_mesh([[0.0, 0.0, 1.0]], roll_only), [[0.0, -1.0, 0.0]], atol=1e-12)
+    np.testing.assert_allclose(
+        lt.transform_mesh([[0.0, 0.0, 1.0]], roll_only), [[0.0, -1.0, 0.0]], atol=1e-12
+    )
     # A rigid motion keeps the volume and the orientation.
     vertices, faces = lt.mug_mesh()
     moved = lt.transform_mesh(vertices, t)
@@ -157,12 +159,12 @@ def test_seven_mug_scene_deterministic_and_varied() -> None:
 
 
 def test_seven_mug_scene_all_upright() -> None:
-    for vertices, _, pose in lt.seven_mug_scene(1, n_lying=0):
+    for _vertices, _, pose in lt.seven_mug_scene(1, n_lying=0):
         assert pose[2, 2] == pytest.approx(1.0)
 
 
 def test_bottle_scene() -> None:
-    (vertices, faces, pose), = lt.bottle_scene()
+    ((vertices, faces, pose),) = lt.bottle_scene()
     np.testing.assert_array_equal(pose, np.eye(4))
     assert lt.is_closed(faces)
     assert abs(vertices[:, 2].min()) < 1e-12

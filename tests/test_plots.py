@@ -57,8 +57,9 @@ def test_plot_grasps(tmp_path: Path, cloud: np.ndarray) -> None:
 def test_plot_grasps_values_highlight_and_many_hands(tmp_path: Path, cloud: np.ndarray) -> None:
     poses = np.array([_top_down_hand(0.0, 0.0, 0.13, yaw) for yaw in np.linspace(0, np.pi, 80)])
     values = np.linspace(-1.0, 2.0, len(poses))
-    out = plots.plot_grasps(cloud, poses, tmp_path / "sub" / "grasps_q.png", values=values, highlight=3,
-                            max_hands=20)
+    out = plots.plot_grasps(
+        cloud, poses, tmp_path / "sub" / "grasps_q.png", values=values, highlight=3, max_hands=20
+    )
     _assert_real_png(Path(out))
 
 

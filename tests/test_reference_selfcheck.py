@@ -358,7 +358,9 @@ def test_hand_search_families_and_empty():
 def test_hand_search_table_rejects_low_hands():
     pts, nrm = _cylinder_cloud()
     vm = np.ones(len(pts), dtype=np.uint8)
-    res = ref.sample_grasp_candidates(pts, nrm, vm, seed=5, n_samples=12, params={"p_lip": 0.0, "table_z": 0.05})
+    res = ref.sample_grasp_candidates(
+        pts, nrm, vm, seed=5, n_samples=12, params={"p_lip": 0.0, "table_z": 0.05}
+    )
     for T in res["poses"]:
         assert T[2, 3] - 0.02 > 0.05 - 1e-9  # curvature hands: axis vertical, |z| <= half height
 
@@ -551,7 +553,9 @@ def test_hand_search_hand_made_block(extra, bite):
     # the cloud-collision check over the whole search cloud still rejects the hand...
     small = dict(params, search_radius=0.04)
     finger_pt = s + [0.03, Rt4 + 0.005, 0.0]
-    res3 = ref.hand_search(np.concatenate([cloud, [finger_pt]]), s[None], frame[None], np.array([0]), 0, small)
+    res3 = ref.hand_search(
+        np.concatenate([cloud, [finger_pt]]), s[None], frame[None], np.array([0]), 0, small
+    )
     assert len(res3["poses"]) == 0
     # ...and accepts the same point just above the finger box
     res4 = ref.hand_search(
@@ -575,9 +579,12 @@ def test_normals_reject_undefined_orientation():
 def test_knn_ties_broken_by_lower_index():
     # centre point 0 with 6 neighbours at equal distance; k = 4 must take 0 plus indices 1, 2, 3,
     # whose fitted plane is z = 0 (points 4..6 lie off that plane).
-    pts = np.array(
-        [[0, 0, 0], [1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, 0, 1], [0, 0, -1], [0, -1, 0], [5, 5, 5]], float
-    ) * 0.01
+    pts = (
+        np.array(
+            [[0, 0, 0], [1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, 0, 1], [0, 0, -1], [0, -1, 0], [5, 5, 5]], float
+        )
+        * 0.01
+    )
     vm = np.ones(len(pts), dtype=np.uint8)
     n = ref.estimate_normals(pts, vm, np.array([[0.0, 0.0, 1.0]]), k=4)
     assert np.allclose(n[0], [0, 0, 1], atol=1e-12)

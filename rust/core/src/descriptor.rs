@@ -195,7 +195,8 @@ fn normalise(channels: &mut [f32]) {
         hi = if v > hi { v } else { hi };
     }
     let range = hi as f64 - lo as f64;
-    if !(range >= 1e-12) {
+    // NaN-safe: a NaN range also counts as flat.
+    if range.is_nan() || range < 1e-12 {
         channels.fill(0.0);
         return;
     }

@@ -115,11 +115,11 @@ impl KdTree {
     #[inline]
     fn box_dist2(node: &Node, q: &[f64; 3]) -> f64 {
         let mut s = 0.0;
-        for d in 0..3 {
-            let v = if q[d] < node.lo[d] {
-                node.lo[d] - q[d]
-            } else if q[d] > node.hi[d] {
-                q[d] - node.hi[d]
+        for ((&c, &lo), &hi) in q.iter().zip(&node.lo).zip(&node.hi) {
+            let v = if c < lo {
+                lo - c
+            } else if c > hi {
+                c - hi
             } else {
                 0.0
             };

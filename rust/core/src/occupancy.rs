@@ -52,6 +52,7 @@ impl OccupancyGrid {
 
     /// Builds the grid: points mark occupied voxels; each pixel's ray marks the voxels it crosses
     /// before its hit (or up to `max_depth` for a miss) as free.
+    #[allow(clippy::too_many_arguments)]
     pub fn from_views(
         points: &[[f32; 3]],
         depth: &[f32],

@@ -9,6 +9,9 @@ use parry3d::query::{Ray, RayCast};
 use parry3d::shape::TriMesh;
 use rayon::prelude::*;
 
+/// A mesh given to [`Scene::new`]: vertices (mesh frame, metres), triangles, `T_world_mesh` (row-major).
+pub type PosedMesh<'a> = (&'a [[f32; 3]], &'a [[u32; 3]], [[f64; 4]; 4]);
+
 /// A scene of triangle meshes placed in the world, ready for ray casting.
 pub struct Scene {
     meshes: Vec<TriMesh>,
@@ -31,7 +34,7 @@ impl Scene {
     /// Builds a scene from meshes given as `(vertices, triangles, T_world_mesh)`.
     /// Each mesh must have finite vertices, in-range indices and at least one triangle of
     /// non-zero area; zero-area triangles are dropped.
-    pub fn new(meshes: &[(&[[f32; 3]], &[[u32; 3]], [[f64; 4]; 4])]) -> Result<Self> {
+    pub fn new(meshes: &[PosedMesh<'_>]) -> Result<Self> {
         if meshes.is_empty() {
             return Err(GeomError::invalid(
                 "meshes",

@@ -2,6 +2,7 @@
 //! Every heavy call releases the GIL. Bad input raises `pydesc._core.GeometryError`
 //! (a `ValueError` subclass) whose message names the argument.
 
+use nalgebra::Vector3;
 use numpy::ndarray::{Array1, Array2, Array3, Array4};
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArray3, PyArray4, PyArrayMethods, PyReadonlyArray1,
@@ -184,6 +185,8 @@ fn orbit_cameras<'py>(
     Ok(matrix_to_array(&ms).into_pyarray(py))
 }
 
+type VoxelOut<'py> = (Bound<'py, PyArray2<f32>>, Bound<'py, PyArray1<u8>>);
+type FramesOut<'py> = (Bound<'py, PyArray3<f64>>, Bound<'py, PyArray1<bool>>);
 type DepthOut<'py> = (
     Bound<'py, PyArray3<f32>>,
     Bound<'py, PyArray2<f32>>,
@@ -243,7 +246,7 @@ fn render_depth<'py>(
     }
     let cams = cameras_arg(camera_poses)?;
     let intr = intrinsics_arg(intrinsics)?;
-    let meshes: Vec<(&[[f32; 3]], &[[u32; 3]], [[f64; 4]; 4])> = vs
+    let meshes: Vec<raycast::PosedMesh<'_>> = vs
         .iter()
         .zip(ts.iter())
         .zip(poses.iter())
@@ -313,7 +316,7 @@ fn voxelize<'py>(
     points: &Bound<'py, PyAny>,
     view_mask: &Bound<'py, PyAny>,
     voxel_size: f64,
-) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyArray1<u8>>)> {
+) -> PyResult<VoxelOut<'py>> {
     let p = points_arg(points, "points")?;
     let m = mask_arg(view_mask, p.shape()[0])?;
     let (pts, masks) = (as_points(&p), m.as_slice().expect("contiguity checked"));
@@ -392,14 +395,14 @@ fn filter_samples<'py>(
 ) -> PyResult<Bound<'py, PyArray1<i64>>> {
     let p = points_arg(points, "points")?;
     let pts = as_points(&p);
-    pydesc_core_validate(pts)?;
+    check_finite(pts)?;
     let s = indices_arg(samples, "samples", pts.len())?;
     let kept =
         py.detach(|| frames::filter_samples(&KdTree::from_f32(pts), &s, min_neighbours, radius));
     Ok(Array1::from(kept.into_iter().map(|i| i as i64).collect::<Vec<_>>()).into_pyarray(py))
 }
 
-fn pydesc_core_validate(pts: &[[f32; 3]]) -> PyResult<()> {
+fn check_finite(pts: &[[f32; 3]]) -> PyResult<()> {
     if let Some(i) = pts.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
         return Err(arg_err(
             "points",
@@ -425,11 +428,11 @@ fn local_frames<'py>(
     normals: &Bound<'py, PyAny>,
     samples: &Bound<'py, PyAny>,
     radius: f64,
-) -> PyResult<(Bound<'py, PyArray3<f64>>, Bound<'py, PyArray1<bool>>)> {
+) -> PyResult<FramesOut<'py>> {
     let p = points_arg(points, "points")?;
     let n = points_arg(normals, "normals")?;
     let (pts, nrm) = (as_points(&p), as_points(&n));
-    pydesc_core_validate(pts)?;
+    check_finite(pts)?;
     if nrm.len() != pts.len() {
         return Err(arg_err(
             "normals",
@@ -443,10 +446,10 @@ fn local_frames<'py>(
         .iter()
         .map(|f| {
             f.unwrap_or(LocalFrame {
-                sample: nalgebra_zero(),
-                normal: nalgebra_nan(),
-                binormal: nalgebra_nan(),
-                axis: nalgebra_nan(),
+                sample: Vector3::zeros(),
+                normal: Vector3::repeat(f64::NAN),
+                binormal: Vector3::repeat(f64::NAN),
+                axis: Vector3::repeat(f64::NAN),
             })
         })
         .collect();
@@ -455,15 +458,6 @@ fn local_frames<'py>(
         Array1::from(valid).into_pyarray(py),
     ))
 }
-
-fn nalgebra_zero() -> pydesc_core_vec {
-    pydesc_core_vec::zeros()
-}
-fn nalgebra_nan() -> pydesc_core_vec {
-    pydesc_core_vec::repeat(f64::NAN)
-}
-#[allow(non_camel_case_types)]
-type pydesc_core_vec = nalgebra::Vector3<f64>;
 
 fn params_from_dict(d: Option<&Bound<'_, PyDict>>) -> PyResult<CandidateParams> {
     let mut p = CandidateParams::default();
@@ -558,7 +552,7 @@ fn hand_search<'py>(
     let p = params_from_dict(params)?;
     let sp = points_arg(search_points, "search_points")?;
     let pts = as_points(&sp);
-    pydesc_core_validate(pts)?;
+    check_finite(pts)?;
     let samples = vec3_arg(sample_points, "sample_points")?;
     let fr: PyReadonlyArray3<'_, f64> = array_arg!(
         frames,
@@ -596,11 +590,10 @@ fn hand_search<'py>(
         .collect::<PyResult<_>>()?;
     let lf: Vec<LocalFrame> = (0..samples.len())
         .map(|s| {
-            let col = |c: usize| {
-                nalgebra::Vector3::new(flat[s * 9 + c], flat[s * 9 + 3 + c], flat[s * 9 + 6 + c])
-            };
+            let col =
+                |c: usize| Vector3::new(flat[s * 9 + c], flat[s * 9 + 3 + c], flat[s * 9 + 6 + c]);
             LocalFrame {
-                sample: nalgebra::Vector3::from(samples[s]),
+                sample: Vector3::from(samples[s]),
                 normal: col(0),
                 binormal: col(1),
                 axis: col(2),
