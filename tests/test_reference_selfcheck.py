@@ -104,7 +104,8 @@ def _square(z, half):
 
 def test_ray_cast_plane_depth_points_indices():
     W = H = 32
-    intr = (W, H, 40.0, 40.0, 16.0, 16.0)
+    # Pixel rays pass through pixel centres, so cx = cy = 16.5 puts pixel (16, 16) on the axis.
+    intr = (W, H, 40.0, 40.0, 16.5, 16.5)
     cams = ref.paper_camera_poses()
     big = _square(0.0, 1.0)
     small = _square(0.05, 0.06)
@@ -435,7 +436,7 @@ def test_grid_shape():
 def test_occupancy_single_ray_exact():
     eye = np.array([-0.5, 0.0051, 0.0451])
     T = ref.look_at(eye, eye + [1.0, 0.0, 0.0])
-    intr = (1, 1, 1.0, 1.0, 0.0, 0.0)  # one pixel along the optical axis
+    intr = (1, 1, 1.0, 1.0, 0.5, 0.5)  # one pixel, its centre on the optical axis
     bounds = ((-0.1, 0.1), (-0.1, 0.1), (0.0, 0.1))
     hit_depth = np.array([[[0.5349]]])
     end = eye + [0.5349, 0, 0]
@@ -468,7 +469,7 @@ def test_occupancy_matches_dense_ray_sampling():
         R, eye = cams[v, :3, :3], cams[v, :3, 3]
         for r in range(H):
             for c in range(W):
-                dvec = R @ [(c - intr[4]) / intr[2], (r - intr[5]) / intr[3], 1.0]
+                dvec = R @ [(c + 0.5 - intr[4]) / intr[2], (r + 0.5 - intr[5]) / intr[3], 1.0]
                 dep = float(out["depth"][v, r, c])
                 end = eye + (dep if dep > 0 else 2.0) * dvec
                 ts = np.linspace(0, 1, 40001)
