@@ -64,16 +64,7 @@ pub struct Voxelized {
 pub fn voxelize(points: &[[f32; 3]], view_mask: &[u8], voxel_size_m: f64) -> Result<Voxelized> {
     validate::points("points", points, 0)?;
     validate::positive("voxel_size", voxel_size_m)?;
-    if view_mask.len() != points.len() {
-        return Err(GeomError::invalid(
-            "view_mask",
-            format!(
-                "has {} entries for {} points",
-                view_mask.len(),
-                points.len()
-            ),
-        ));
-    }
+    validate::per_point("view_mask", view_mask.len(), points.len())?;
     let mut keyed: Vec<([i64; 3], usize)> = points
         .iter()
         .enumerate()

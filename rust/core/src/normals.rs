@@ -32,16 +32,7 @@ pub fn estimate_normals(
     k: usize,
 ) -> Result<Vec<[f32; 3]>> {
     validate::points("points", points, 3)?;
-    if view_mask.len() != points.len() {
-        return Err(GeomError::invalid(
-            "view_mask",
-            format!(
-                "has {} entries for {} points",
-                view_mask.len(),
-                points.len()
-            ),
-        ));
-    }
+    validate::per_point("view_mask", view_mask.len(), points.len())?;
     if k < 3 {
         return Err(GeomError::invalid(
             "k",

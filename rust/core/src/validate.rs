@@ -63,3 +63,14 @@ pub(crate) fn rigid(arg: &'static str, t: &[[f64; 4]; 4]) -> Result<()> {
     }
     Ok(())
 }
+
+/// `values` has one entry per point.
+pub(crate) fn per_point(arg: &'static str, len: usize, n_points: usize) -> Result<()> {
+    if len != n_points {
+        return Err(GeomError::invalid(
+            arg,
+            format!("has {len} entries for {n_points} points"),
+        ));
+    }
+    Ok(())
+}
