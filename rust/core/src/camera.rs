@@ -2,6 +2,7 @@
 //! z forward along the optical axis.
 
 use crate::error::{GeomError, Result};
+pub use crate::pose::Pose;
 use crate::validate;
 use nalgebra::{Matrix3, Vector3};
 
@@ -76,34 +77,8 @@ impl Intrinsics {
     }
 }
 
-/// A camera pose `T_world_camera` as rotation and eye position.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CameraPose {
-    pub rotation: Matrix3<f64>,
-    pub eye: Vector3<f64>,
-}
-
-impl CameraPose {
-    /// From a row-major 4×4 rigid transform.
-    pub fn from_matrix(arg: &'static str, t: &[[f64; 4]; 4]) -> Result<Self> {
-        validate::rigid(arg, t)?;
-        Ok(CameraPose {
-            rotation: Matrix3::from_fn(|i, j| t[i][j]),
-            eye: Vector3::new(t[0][3], t[1][3], t[2][3]),
-        })
-    }
-
-    /// Row-major 4×4.
-    pub fn to_matrix(&self) -> [[f64; 4]; 4] {
-        let r = &self.rotation;
-        [
-            [r[(0, 0)], r[(0, 1)], r[(0, 2)], self.eye.x],
-            [r[(1, 0)], r[(1, 1)], r[(1, 2)], self.eye.y],
-            [r[(2, 0)], r[(2, 1)], r[(2, 2)], self.eye.z],
-            [0.0, 0.0, 0.0, 1.0],
-        ]
-    }
-}
+/// A camera pose `T_world_camera`; its origin is the camera's eye.
+pub type CameraPose = Pose;
 
 /// Pose of a camera at `eye` looking at `target`, image "up" as close to world +z as possible.
 pub fn look_at(eye: [f64; 3], target: [f64; 3]) -> Result<CameraPose> {
@@ -126,9 +101,9 @@ pub fn look_at(eye: [f64; 3], target: [f64; 3]) -> Result<CameraPose> {
     }
     let r = r.normalize();
     let down = f.cross(&r);
-    Ok(CameraPose {
+    Ok(Pose {
         rotation: Matrix3::from_columns(&[r, down, f]),
-        eye,
+        origin: eye,
     })
 }
 
@@ -169,8 +144,8 @@ mod tests {
         let b = cams[1].rotation.column(2).into_owned();
         assert!((a.dot(&b)).abs() < 1e-12);
         for c in &cams {
-            assert!((c.eye.norm() - 0.5).abs() < 1e-12);
-            let to_target = (-c.eye).normalize();
+            assert!((c.origin.norm() - 0.5).abs() < 1e-12);
+            let to_target = (-c.origin).normalize();
             assert!((to_target - c.rotation.column(2)).norm() < 1e-12);
             assert!((c.rotation.determinant() - 1.0).abs() < 1e-12);
             // Image "down" points downwards in the world.

@@ -6,6 +6,7 @@ use crate::cloud::voxelize;
 use crate::error::{GeomError, Result};
 use crate::frames::{draw_samples, filter_samples, local_frames, LocalFrame};
 use crate::kdtree::KdTree;
+use crate::pose::Pose;
 use crate::rng;
 use crate::validate;
 use nalgebra::{Matrix3, Vector3};
@@ -176,14 +177,11 @@ pub struct Hand {
 impl Hand {
     /// Row-major `T_world_hand`.
     pub fn pose(&self) -> [[f64; 4]; 4] {
-        let r = &self.rotation;
-        let o = &self.origin;
-        [
-            [r[(0, 0)], r[(0, 1)], r[(0, 2)], o.x],
-            [r[(1, 0)], r[(1, 1)], r[(1, 2)], o.y],
-            [r[(2, 0)], r[(2, 1)], r[(2, 2)], o.z],
-            [0.0, 0.0, 0.0, 1.0],
-        ]
+        Pose {
+            rotation: self.rotation,
+            origin: self.origin,
+        }
+        .to_matrix()
     }
 
     /// The 180° rotation about the approach through the palm centre.

@@ -101,20 +101,6 @@ pub fn voxelize(points: &[[f32; 3]], view_mask: &[u8], voxel_size_m: f64) -> Res
     Ok(out)
 }
 
-/// View masks (`1 << view`) from view indices.
-pub fn view_masks_from_indices(view_index: &[u8]) -> Result<Vec<u8>> {
-    view_index
-        .iter()
-        .map(|&v| {
-            if v < 8 {
-                Ok(1u8 << v)
-            } else {
-                Err(GeomError::invalid("view_index", format!("view {v} >= 8")))
-            }
-        })
-        .collect()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -6,7 +6,7 @@ use crate::error::{GeomError, Result};
 use crate::kdtree::KdTree;
 use crate::occupancy::OccupancyGrid;
 use crate::validate;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 use rayon::prelude::*;
 
 /// A hand-frame cuboid, metres (x = approach from the palm, y = closing, z = hand axis).
@@ -87,23 +87,7 @@ pub const CHANNELS_WITH_UNKNOWN: usize = 15;
 /// (row axis, column axis, depth axis) of projections P0, P1, P2.
 pub const PROJECTIONS: [[usize; 3]; 3] = [[0, 1, 2], [2, 1, 0], [0, 2, 1]];
 
-/// A rigid hand pose `T_world_hand`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Pose {
-    pub rotation: Matrix3<f64>,
-    pub origin: Vector3<f64>,
-}
-
-impl Pose {
-    /// From a row-major 4×4; the argument name is used in errors.
-    pub fn from_matrix(arg: &'static str, t: &[[f64; 4]; 4]) -> Result<Pose> {
-        validate::rigid(arg, t)?;
-        Ok(Pose {
-            rotation: Matrix3::from_fn(|i, j| t[i][j]),
-            origin: Vector3::new(t[0][3], t[1][3], t[2][3]),
-        })
-    }
-}
+pub use crate::pose::Pose;
 
 /// Per-thread scratch: accumulators per projection and cell, and the cells touched.
 struct Scratch {
@@ -473,7 +457,7 @@ mod tests {
 
     fn identity() -> Pose {
         Pose {
-            rotation: Matrix3::identity(),
+            rotation: nalgebra::Matrix3::identity(),
             origin: Vector3::zeros(),
         }
     }

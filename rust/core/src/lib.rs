@@ -16,8 +16,9 @@ pub mod frames;
 pub mod kdtree;
 pub mod normals;
 pub mod occupancy;
+pub mod pose;
 pub mod raycast;
 pub mod rng;
-mod validate;
+pub mod validate;
 
 pub use error::{GeomError, Result};

@@ -120,8 +120,8 @@ impl OccupancyGrid {
                     let t = depth[view * w * h + v * w + u] as f64;
                     let dir = cam.rotation * intrinsics.pixel_ray(v, u);
                     let hit = t > 0.0;
-                    let end = cam.eye + dir * if hit { t } else { max_depth };
-                    grid.traverse(&cam.eye, &end, hit, |idx| {
+                    let end = cam.origin + dir * if hit { t } else { max_depth };
+                    grid.traverse(&cam.origin, &end, hit, |idx| {
                         atomic[idx].store(FREE, Ordering::Relaxed)
                     });
                 }

@@ -134,7 +134,7 @@ impl Scene {
                     (0..w)
                         .map(|u| {
                             let dir = cam.rotation * intrinsics.pixel_ray(v, u);
-                            self.cast(&cam.eye, &dir, max_depth_m)
+                            self.cast(&cam.origin, &dir, max_depth_m)
                                 .unwrap_or((0.0, u32::MAX))
                         })
                         .collect()
@@ -154,7 +154,7 @@ impl Scene {
                         }
                     }
                     image[v * w + u] = t as f32;
-                    let p = cam.eye + cam.rotation * intrinsics.pixel_ray(v, u) * t;
+                    let p = cam.origin + cam.rotation * intrinsics.pixel_ray(v, u) * t;
                     out.points.push([p.x as f32, p.y as f32, p.z as f32]);
                     out.view_index.push(view as u8);
                     out.mesh_index.push(mesh);

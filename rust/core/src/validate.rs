@@ -1,9 +1,10 @@
-//! Input checks shared by the public functions.
+//! Input checks shared by the public functions (and by the bindings, which must check arrays
+//! before building the structures some core functions take).
 
 use crate::error::{GeomError, Result};
 
 /// Every coordinate finite; `min_len` points at least.
-pub(crate) fn points(arg: &'static str, pts: &[[f32; 3]], min_len: usize) -> Result<()> {
+pub fn points(arg: &'static str, pts: &[[f32; 3]], min_len: usize) -> Result<()> {
     if pts.len() < min_len {
         return Err(GeomError::invalid(
             arg,
@@ -20,7 +21,7 @@ pub(crate) fn points(arg: &'static str, pts: &[[f32; 3]], min_len: usize) -> Res
 }
 
 /// A strictly positive, finite length.
-pub(crate) fn positive(arg: &'static str, v: f64) -> Result<()> {
+pub fn positive(arg: &'static str, v: f64) -> Result<()> {
     if !(v.is_finite() && v > 0.0) {
         return Err(GeomError::invalid(
             arg,
@@ -31,7 +32,7 @@ pub(crate) fn positive(arg: &'static str, v: f64) -> Result<()> {
 }
 
 /// A finite number.
-pub(crate) fn finite(arg: &'static str, v: f64) -> Result<()> {
+pub fn finite(arg: &'static str, v: f64) -> Result<()> {
     if !v.is_finite() {
         return Err(GeomError::invalid(arg, format!("must be finite, got {v}")));
     }
@@ -39,7 +40,7 @@ pub(crate) fn finite(arg: &'static str, v: f64) -> Result<()> {
 }
 
 /// A rigid transform: finite, rotation block orthonormal with determinant +1, last row (0,0,0,1).
-pub(crate) fn rigid(arg: &'static str, t: &[[f64; 4]; 4]) -> Result<()> {
+pub fn rigid(arg: &'static str, t: &[[f64; 4]; 4]) -> Result<()> {
     if !t.iter().flatten().all(|v| v.is_finite()) {
         return Err(GeomError::invalid(arg, "pose contains non-finite values"));
     }
@@ -65,7 +66,7 @@ pub(crate) fn rigid(arg: &'static str, t: &[[f64; 4]; 4]) -> Result<()> {
 }
 
 /// `values` has one entry per point.
-pub(crate) fn per_point(arg: &'static str, len: usize, n_points: usize) -> Result<()> {
+pub fn per_point(arg: &'static str, len: usize, n_points: usize) -> Result<()> {
     if len != n_points {
         return Err(GeomError::invalid(
             arg,

@@ -14,7 +14,7 @@ use pydesc_core::descriptor::{self, DescriptorParams, Pose, Volume};
 use pydesc_core::frames::{self, LocalFrame};
 use pydesc_core::kdtree::KdTree;
 use pydesc_core::occupancy::OccupancyGrid;
-use pydesc_core::{cloud, normals, raycast, GeomError};
+use pydesc_core::{cloud, normals, raycast, validate, GeomError};
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -395,21 +395,11 @@ fn filter_samples<'py>(
 ) -> PyResult<Bound<'py, PyArray1<i64>>> {
     let p = points_arg(points, "points")?;
     let pts = as_points(&p);
-    check_finite(pts)?;
+    validate::points("points", pts, 0).map_err(to_py)?;
     let s = indices_arg(samples, "samples", pts.len())?;
     let kept =
         py.detach(|| frames::filter_samples(&KdTree::from_f32(pts), &s, min_neighbours, radius));
     Ok(Array1::from(kept.into_iter().map(|i| i as i64).collect::<Vec<_>>()).into_pyarray(py))
-}
-
-fn check_finite(pts: &[[f32; 3]]) -> PyResult<()> {
-    if let Some(i) = pts.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
-        return Err(arg_err(
-            "points",
-            format!("point {i} is not finite: {:?}", pts[i]),
-        ));
-    }
-    Ok(())
 }
 
 fn frames_to_array(frames: &[LocalFrame]) -> Array3<f64> {
@@ -432,7 +422,7 @@ fn local_frames<'py>(
     let p = points_arg(points, "points")?;
     let n = points_arg(normals, "normals")?;
     let (pts, nrm) = (as_points(&p), as_points(&n));
-    check_finite(pts)?;
+    validate::points("points", pts, 0).map_err(to_py)?;
     if nrm.len() != pts.len() {
         return Err(arg_err(
             "normals",
@@ -552,7 +542,7 @@ fn hand_search<'py>(
     let p = params_from_dict(params)?;
     let sp = points_arg(search_points, "search_points")?;
     let pts = as_points(&sp);
-    check_finite(pts)?;
+    validate::points("search_points", pts, 0).map_err(to_py)?;
     let samples = vec3_arg(sample_points, "sample_points")?;
     let fr: PyReadonlyArray3<'_, f64> = array_arg!(
         frames,
