@@ -20,7 +20,16 @@ fn main() {
         rotation: Matrix3::new(0.0, 0.0, 1.0, 0.0, 1.0, 0.0, -1.0, 0.0, 0.0),
         origin: Vector3::new(0.0, 0.0, 0.2),
     };
-    let poses = vec![pose; 2000];
+    let poses: Vec<Pose> = (0..2000)
+        .map(|i| {
+            let a = i as f64 * 0.01;
+            let (s, c) = a.sin_cos();
+            Pose {
+                rotation: Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0) * pose.rotation,
+                origin: pose.origin + Vector3::new(0.0, 0.0, -0.0005 * (i % 100) as f64),
+            }
+        })
+        .collect();
     let t = std::time::Instant::now();
     let out =
         render_descriptors(&pts, &nrm, &poses, None, None, &DescriptorParams::default()).unwrap();

@@ -210,12 +210,7 @@ pub struct Candidates {
 
 /// Free state of every finger placement at `bite`, or `None` when the palm hits a point or no
 /// point is within reach of the fingers. `slab` holds hand-search coordinates q.
-fn free_placements(
-    slab: &[[f64; 3]],
-    bite: f64,
-    p: &CandidateParams,
-    only: Option<usize>,
-) -> Option<Vec<bool>> {
+fn free_placements(slab: &[[f64; 3]], bite: f64, p: &CandidateParams) -> Option<Vec<bool>> {
     let h = &p.hand;
     let top = bite;
     let bottom = bite - h.depth;
@@ -231,24 +226,36 @@ fn free_placements(
     if !any_in_reach {
         return None;
     }
-    let span = h.outer_width - h.finger_width;
+    let fw = h.finger_width;
+    let span = h.outer_width - fw;
     let n = p.n_placements;
-    let slot_free = |lo: f64| {
-        !slab
-            .iter()
-            .any(|q| q[0] < top && q[1] > lo && q[1] < lo + h.finger_width)
+    let step = span / (n - 1) as f64;
+    // Left edge of left finger j; the right finger's is `left(j) + span` (docs/ALGORITHMS.md §3.5).
+    let left = |j: usize| j as f64 * span / (n - 1) as f64 - span;
+    let mut blocked = vec![false; 2 * n];
+    let mut block = |y: f64, j: usize| {
+        let l = left(j);
+        if y > l && y < l + fw {
+            blocked[j] = true;
+        }
+        let rgt = l + span;
+        if y > rgt && y < rgt + fw {
+            blocked[n + j] = true;
+        }
     };
-    let placements: Vec<usize> = match only {
-        Some(j) => vec![j],
-        None => (0..n).collect(),
-    };
-    let mut free = vec![false; n];
-    for j in placements {
-        let left = j as f64 * span / (n - 1) as f64 - span;
-        let right = left + span;
-        free[j] = slot_free(left) && slot_free(right);
+    for q in slab.iter().filter(|q| q[0] < top) {
+        // Only slots whose edges lie within one finger width of y can contain it; the exact test
+        // in `block` decides, so this range only needs to be generous.
+        for shift in [0.0, span] {
+            let t = (q[1] - shift + span) / step;
+            let lo = ((t - fw / step).floor() - 1.0).max(0.0) as usize;
+            let hi = ((t.ceil() + 1.0).max(0.0) as usize).min(n - 1);
+            for j in lo..=hi {
+                block(q[1], j);
+            }
+        }
     }
-    Some(free)
+    Some((0..n).map(|j| !blocked[j] && !blocked[n + j]).collect())
 }
 
 /// Rotation of orientation k of a frame: `B·Rz(θ)` (curvature family) or `B·Ry(θ)` (lip family).
@@ -293,8 +300,8 @@ fn hits_cloud(
     tree: &KdTree,
     r: &Matrix3<f64>,
     o: &Vector3<f64>,
+    sample: &Vector3<f64>,
     p: &CandidateParams,
-    nbrs: &mut Vec<usize>,
 ) -> bool {
     let h = &p.hand;
     let half = h.outer_width / 2.0;
@@ -304,21 +311,29 @@ fn hits_cloud(
         + half * half
         + h.half_height * h.half_height)
         .sqrt();
-    tree.within_radius(&[centre.x, centre.y, centre.z], radius, nbrs);
-    nbrs.iter().any(|&i| {
-        let d = Vector3::from(*tree.point(i)) - o;
-        let q = r.transpose() * d;
-        let e = COLLISION_MARGIN;
-        if q.z <= -h.half_height + e || q.z >= h.half_height - e {
-            return false;
-        }
-        let in_finger = q.x > e
-            && q.x < h.depth - e
-            && ((q.y > -half + e && q.y < -half + h.finger_width - e)
-                || (q.y > half - h.finger_width + e && q.y < half - e));
-        let in_palm = q.x > -h.palm_thickness + e && q.x < -e && q.y > -half + e && q.y < half - e;
-        in_finger || in_palm
-    })
+    let rt = r.transpose();
+    let e = COLLISION_MARGIN;
+    // Points within the search radius of the sample were already tested by the hand search, whose
+    // palm and finger-slot tests contain these (margin-shrunk) boxes: only farther points can hit.
+    tree.any_within_radius_outside(
+        &[centre.x, centre.y, centre.z],
+        radius,
+        &[sample.x, sample.y, sample.z],
+        p.search_radius,
+        |w| {
+            let q = rt * (Vector3::from(*w) - o);
+            if q.z <= -h.half_height + e || q.z >= h.half_height - e {
+                return false;
+            }
+            let in_finger = q.x > e
+                && q.x < h.depth - e
+                && ((q.y > -half + e && q.y < -half + h.finger_width - e)
+                    || (q.y > half - h.finger_width + e && q.y < half - e));
+            let in_palm =
+                q.x > -h.palm_thickness + e && q.x < -e && q.y > -half + e && q.y < half - e;
+            in_finger || in_palm
+        },
+    )
 }
 
 /// Hands of one sample (steps 4–9). `point_index` seeds the family choice.
@@ -333,14 +348,14 @@ fn search_sample(
 ) -> Vec<Hand> {
     let h = &p.hand;
     let s = frame.sample;
-    tree.within_radius(&[s.x, s.y, s.z], p.search_radius, nbrs);
+    // Order does not matter below (only any / min / max over the points).
+    tree.within_radius_unsorted(&[s.x, s.y, s.z], p.search_radius, nbrs);
     let local: Vec<Vector3<f64>> = nbrs
         .iter()
         .map(|&i| Vector3::from(*tree.point(i)) - s)
         .collect();
     let span = h.outer_width - h.finger_width;
     let mut hands = Vec::new();
-    let mut collision_nbrs = Vec::new();
     for k in 0..p.n_orientations {
         let theta = -std::f64::consts::FRAC_PI_2
             + k as f64 * std::f64::consts::PI / p.n_orientations as f64;
@@ -354,7 +369,7 @@ fn search_sample(
             .filter(|q| q.z.abs() < h.half_height)
             .map(|q| [q.x, q.y, q.z])
             .collect();
-        let Some(free) = free_placements(&slab, p.initial_bite, p, None) else {
+        let Some(free) = free_placements(&slab, p.initial_bite, p) else {
             continue;
         };
         let free_idx: Vec<usize> = (0..free.len()).filter(|&j| free[j]).collect();
@@ -362,17 +377,27 @@ fn search_sample(
             continue;
         }
         let j = free_idx[free_idx.len().div_ceil(2) - 1];
+        // Deepening (docs/ALGORITHMS.md §3.5) evaluates placement j at growing bites β. The palm
+        // collides iff some slab point has q_x < β − depth, and finger j is blocked iff a point in
+        // its slot has q_x < β; both reduce to minima computed once, so each step is O(1).
+        let fw = h.finger_width;
+        let left = j as f64 * span / (p.n_placements - 1) as f64 - span;
+        let right = left + span;
+        let (mut min_x_all, mut min_x_slots) = (f64::INFINITY, f64::INFINITY);
+        for q in &slab {
+            min_x_all = min_x_all.min(q[0]);
+            if (q[1] > left && q[1] < left + fw) || (q[1] > right && q[1] < right + fw) {
+                min_x_slots = min_x_slots.min(q[0]);
+            }
+        }
         let mut bite = p.initial_bite;
         let mut m = 1;
         loop {
             let next = p.initial_bite + m as f64 * p.deepen_step;
-            if next > h.depth + 1e-9 {
+            if next > h.depth + 1e-9 || min_x_all < next - h.depth || min_x_slots < next {
                 break;
             }
-            match free_placements(&slab, next, p, Some(j)) {
-                Some(f) if f[j] => bite = next,
-                _ => break,
-            }
+            bite = next;
             m += 1;
         }
         let top = bite;
@@ -399,7 +424,7 @@ fn search_sample(
         if !clears_table(&r, &origin, p) {
             continue;
         }
-        if p.check_cloud_collision && hits_cloud(tree, &r, &origin, p, &mut collision_nbrs) {
+        if p.check_cloud_collision && hits_cloud(tree, &r, &origin, &s, p) {
             continue;
         }
         let hand = Hand {

@@ -89,22 +89,52 @@ pub const PROJECTIONS: [[usize; 3]; 3] = [[0, 1, 2], [2, 1, 0], [0, 2, 1]];
 
 pub use crate::pose::Pose;
 
-/// Per-thread scratch: accumulators per projection and cell, and the cells touched.
+/// Element type of descriptor images: `f32` in [0, 1], or `u8` = round(255·v).
+pub trait Pixel: Copy + Default + Send + Sync + crate::buffer::bytemuck_free::Zeroable {
+    /// Converts a value in [0, 1].
+    fn from_unit(v: f32) -> Self;
+}
+
+impl Pixel for f32 {
+    #[inline(always)]
+    fn from_unit(v: f32) -> f32 {
+        v
+    }
+}
+
+impl Pixel for u8 {
+    #[inline(always)]
+    fn from_unit(v: f32) -> u8 {
+        // v ≥ 0, so adding one half and truncating rounds half away from zero like `f32::round`.
+        (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8
+    }
+}
+
+/// Per-chunk scratch, reused for every descriptor of a chunk of poses.
 struct Scratch {
-    /// [projection][cell] → (Σm_x, Σm_y, Σm_z, Σd, count).
-    acc: Vec<[f64; 5]>,
-    touched: Vec<usize>,
+    /// [projection][cell] → (Σm_x, Σm_y, Σm_z, Σd, count), all zero between descriptors.
+    acc: Vec<[f32; 5]>,
+    /// The same for the hand's 180° twin, filled by mirroring.
+    acc_twin: Vec<[f32; 5]>,
+    touched: Vec<u32>,
+    touched_twin: Vec<u32>,
+    /// 12 channel images, zero outside the region being finished.
+    work: Vec<f32>,
     tmp: Vec<f32>,
-    nbrs: Vec<usize>,
+    /// 3 unknown-space channels.
+    unknown: Vec<f32>,
 }
 
 impl Scratch {
     fn new(r: usize) -> Self {
         Scratch {
             acc: vec![[0.0; 5]; 3 * r * r],
+            acc_twin: vec![[0.0; 5]; 3 * r * r],
             touched: Vec::new(),
+            touched_twin: Vec::new(),
+            work: vec![0.0; CHANNELS * r * r],
             tmp: vec![0.0; r * r],
-            nbrs: Vec::new(),
+            unknown: vec![0.0; 3 * r * r],
         }
     }
 }
@@ -190,35 +220,34 @@ fn normalise(channels: &mut [f32]) {
     }
 }
 
-/// Renders one descriptor into `out` (12 × r × r, zeroed on entry).
-#[allow(clippy::too_many_arguments)]
-fn render_one(
+/// Accumulates the points inside `pose`'s cuboid into per-cell sums of the three projections.
+fn accumulate(
     tree: &KdTree,
     normals: &[[f32; 3]],
     pose: &Pose,
     ball: Option<(Vector3<f64>, f64)>,
     p: &DescriptorParams,
-    scratch: &mut Scratch,
-    out: &mut [f32],
+    acc: &mut [[f32; 5]],
+    touched: &mut Vec<u32>,
 ) {
     let r = p.resolution;
+    let rr = r * r;
     let v = &p.volume;
     let (c_local, radius) = v.centre_and_radius();
     let centre = pose.origin + pose.rotation * c_local;
-    tree.within_radius_unsorted(&[centre.x, centre.y, centre.z], radius, &mut scratch.nbrs);
     let rt = pose.rotation.transpose();
     let scale = [0, 1, 2].map(|d| r as f64 / (v.hi[d] - v.lo[d]));
     let inv_extent = [0, 1, 2].map(|d| 1.0 / (v.hi[d] - v.lo[d]));
-    for &i in &scratch.nbrs {
-        let w = Vector3::from(*tree.point(i));
+    tree.for_each_within_radius(&[centre.x, centre.y, centre.z], radius, |i, w| {
+        let w = Vector3::from(*w);
         if let Some((bc, br)) = ball {
             if (w - bc).norm_squared() > br * br {
-                continue;
+                return;
             }
         }
         let q = rt * (w - pose.origin);
         if !(0..3).all(|d| q[d] >= v.lo[d] && q[d] <= v.hi[d]) {
-            continue;
+            return;
         }
         let n = Vector3::new(
             normals[i][0] as f64,
@@ -226,54 +255,216 @@ fn render_one(
             normals[i][2] as f64,
         );
         let m = rt * n;
-        for (proj, axes) in PROJECTIONS.iter().enumerate() {
-            let [ra, ca, da] = *axes;
-            let idx = proj * r * r
-                + cell(q[ra], v.lo[ra], scale[ra], r) * r
-                + cell(q[ca], v.lo[ca], scale[ca], r);
-            let depth = (q[da] - v.lo[da]) * inv_extent[da];
-            let a = &mut scratch.acc[idx];
+        let cells = [0, 1, 2].map(|d| cell(q[d], v.lo[d], scale[d], r));
+        let depth = [0, 1, 2].map(|d| ((q[d] - v.lo[d]) * inv_extent[d]) as f32);
+        for (proj, &[ra, ca, da]) in PROJECTIONS.iter().enumerate() {
+            let idx = proj * rr + cells[ra] * r + cells[ca];
+            let a = &mut acc[idx];
             if a[4] == 0.0 {
-                scratch.touched.push(idx);
+                touched.push(idx as u32);
             }
-            a[0] += m.x;
-            a[1] += m.y;
-            a[2] += m.z;
-            a[3] += depth;
+            a[0] += m.x as f32;
+            a[1] += m.y as f32;
+            a[2] += m.z as f32;
+            a[3] += depth[da];
             a[4] += 1.0;
         }
-    }
+    });
+}
+
+/// True when `b` is exactly the 180° twin of `a` about the approach (y and z negated).
+fn is_twin_of(a: &Pose, b: &Pose) -> bool {
+    a.origin == b.origin
+        && a.rotation.column(0) == b.rotation.column(0)
+        && a.rotation.column(1) == -b.rotation.column(1)
+        && a.rotation.column(2) == -b.rotation.column(2)
+}
+
+/// The twin's sums from the hand's: negating y and z mirrors the cells along those axes and
+/// turns a depth d along them into 1 − d (the volume is symmetric in y and z). Identical to
+/// rendering the twin directly except for points exactly on a cell boundary.
+fn mirror_into_twin(
+    acc: &[[f32; 5]],
+    touched: &[u32],
+    r: usize,
+    twin: &mut [[f32; 5]],
+    twin_touched: &mut Vec<u32>,
+) {
     let rr = r * r;
-    for &idx in &scratch.touched {
-        let a = scratch.acc[idx];
+    for &idx in touched {
+        let idx = idx as usize;
         let (proj, pix) = (idx / rr, idx % rr);
-        let norm = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-        let base = proj * 4 * rr;
-        if norm > 0.0 {
-            for k in 0..3 {
-                out[base + k * rr + pix] = (a[k] / norm).abs() as f32;
+        let (row, col) = (pix / r, pix % r);
+        // P0 = (x, y | z), P1 = (z, y | x), P2 = (x, z | y).
+        let (row2, flip_depth) = match proj {
+            1 => (r - 1 - row, false),
+            _ => (row, true),
+        };
+        let a = acc[idx];
+        let j = proj * rr + row2 * r + (r - 1 - col);
+        twin[j] = [
+            a[0],
+            -a[1],
+            -a[2],
+            if flip_depth { a[4] - a[3] } else { a[3] },
+            a[4],
+        ];
+        twin_touched.push(j as u32);
+    }
+}
+
+/// 3×3 grey dilation restricted to rows `r0..r1`, columns `c0..c1` of an `r × r` image whose
+/// values outside that region are zero (values are ≥ 0, so zero neighbours never win).
+fn dilate_region(
+    img: &mut [f32],
+    tmp: &mut [f32],
+    r: usize,
+    (r0, r1, c0, c1): (usize, usize, usize, usize),
+) {
+    // A missing neighbour (image border) is replaced by the cell itself: same maximum, and the
+    // interior becomes three shifted slices that the compiler vectorises.
+    let (lo, hi) = (c0.max(1), c1.min(r - 1));
+    for row in r0..r1 {
+        let src = &img[row * r..(row + 1) * r];
+        let dst = &mut tmp[row * r..(row + 1) * r];
+        if c0 == 0 {
+            dst[0] = max3(src[0], src[0], src[1.min(r - 1)]);
+        }
+        if c1 == r && r > 1 {
+            dst[r - 1] = max3(src[r - 2], src[r - 1], src[r - 1]);
+        }
+        if lo < hi {
+            for ((d, a), (b, c)) in dst[lo..hi]
+                .iter_mut()
+                .zip(&src[lo - 1..hi - 1])
+                .zip(src[lo..hi].iter().zip(&src[lo + 1..hi + 1]))
+            {
+                *d = max3(*a, *b, *c);
             }
         }
-        out[base + 3 * rr + pix] = (1.0 - a[3] / a[4]) as f32;
-        scratch.acc[idx] = [0.0; 5];
     }
-    let empty = scratch.touched.is_empty();
-    scratch.touched.clear();
-    if empty {
-        // Nothing inside the cuboid: the descriptor is all zeros already.
-        return;
+    for row in r0..r1 {
+        // Rows outside the region are zero, so the row itself stands in for them.
+        let up = if row > r0 { row - 1 } else { row };
+        let down = if row + 1 < r1 { row + 1 } else { row };
+        let (a, b, c) = (
+            &tmp[up * r + c0..up * r + c1],
+            &tmp[row * r + c0..row * r + c1],
+            &tmp[down * r + c0..down * r + c1],
+        );
+        for (((d, x), y), z) in img[row * r + c0..row * r + c1]
+            .iter_mut()
+            .zip(a)
+            .zip(b)
+            .zip(c)
+        {
+            *d = max3(*x, *y, *z);
+        }
     }
-    for proj in 0..3 {
+}
+
+/// Min–max normalises `n` channels (consecutive `r × r` images) jointly over a region outside
+/// which they are zero; when the region is not the whole image those zeros count in the minimum.
+fn normalise_region(
+    chans: &mut [f32],
+    n: usize,
+    r: usize,
+    (r0, r1, c0, c1): (usize, usize, usize, usize),
+) {
+    let rr = r * r;
+    let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+    for k in 0..n {
+        for row in r0..r1 {
+            for &v in &chans[k * rr + row * r + c0..k * rr + row * r + c1] {
+                lo = if v < lo { v } else { lo };
+                hi = if v > hi { v } else { hi };
+            }
+        }
+    }
+    if !(r0 == 0 && c0 == 0 && r1 == r && c1 == r) {
+        lo = lo.min(0.0);
+    }
+    let range = hi as f64 - lo as f64;
+    let flat = range.is_nan() || range < 1e-12;
+    let inv = if flat { 0.0 } else { (1.0 / range) as f32 };
+    for k in 0..n {
+        for row in r0..r1 {
+            for v in &mut chans[k * rr + row * r + c0..k * rr + row * r + c1] {
+                *v = if flat { 0.0 } else { (*v - lo) * inv };
+            }
+        }
+    }
+}
+
+/// Turns sums into the 12 channels, dilates and normalises them inside the touched region of each
+/// projection, writes them to `out` (12 × r × r, zero on entry) and leaves `acc` and `work` zero.
+fn finish<T: Pixel>(
+    acc: &mut [[f32; 5]],
+    touched: &mut Vec<u32>,
+    r: usize,
+    work: &mut [f32],
+    tmp: &mut [f32],
+    out: &mut [T],
+) {
+    let rr = r * r;
+    // Per projection: min row, max row, min column, max column of the touched cells.
+    let mut bbox = [[usize::MAX, 0, usize::MAX, 0]; 3];
+    for &idx in touched.iter() {
+        let idx = idx as usize;
+        let (proj, pix) = (idx / rr, idx % rr);
+        let (row, col) = (pix / r, pix % r);
+        let a = acc[idx];
+        acc[idx] = [0.0; 5];
+        let base = proj * 4 * rr;
+        let norm = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+        if norm > 0.0 {
+            for k in 0..3 {
+                work[base + k * rr + pix] = (a[k] / norm).abs();
+            }
+        }
+        work[base + 3 * rr + pix] = 1.0 - a[3] / a[4];
+        let b = &mut bbox[proj];
+        b[0] = b[0].min(row);
+        b[1] = b[1].max(row);
+        b[2] = b[2].min(col);
+        b[3] = b[3].max(col);
+    }
+    touched.clear();
+    for (proj, b) in bbox.iter().enumerate() {
+        if b[0] == usize::MAX {
+            continue;
+        }
+        // Dilation spreads one cell beyond the touched box.
+        let region = (
+            b[0].saturating_sub(1),
+            (b[1] + 2).min(r),
+            b[2].saturating_sub(1),
+            (b[3] + 2).min(r),
+        );
         let base = proj * 4 * rr;
         for k in 0..4 {
-            dilate(
-                &mut out[base + k * rr..base + (k + 1) * rr],
-                &mut scratch.tmp,
+            dilate_region(
+                &mut work[base + k * rr..base + (k + 1) * rr],
+                tmp,
                 r,
+                region,
             );
         }
-        normalise(&mut out[base..base + 3 * rr]);
-        normalise(&mut out[base + 3 * rr..base + 4 * rr]);
+        normalise_region(&mut work[base..base + 3 * rr], 3, r, region);
+        normalise_region(&mut work[base + 3 * rr..base + 4 * rr], 1, r, region);
+        let (r0, r1, c0, c1) = region;
+        for k in 0..4 {
+            for row in r0..r1 {
+                let at = base + k * rr + row * r;
+                for (o, w) in out[at + c0..at + c1]
+                    .iter_mut()
+                    .zip(&mut work[at + c0..at + c1])
+                {
+                    *o = T::from_unit(*w);
+                    *w = 0.0;
+                }
+            }
+        }
     }
 }
 
@@ -391,8 +582,92 @@ fn check_inputs(
     Ok(())
 }
 
-/// Renders descriptors for every pose: `M × C × r × r` floats in [0, 1], C = 12, or 15 when an
-/// occupancy grid is given. Parallel over poses; the result does not depend on the thread count.
+/// Renders descriptors for every pose: `M × C × r × r` values, C = 12, or 15 when an occupancy
+/// grid is given; `T = f32` gives [0, 1], `T = u8` gives round(255·v). Parallel over fixed chunks
+/// of poses, so the result does not depend on the thread count. A pose immediately followed by its
+/// exact 180° twin (as [`crate::candidates`] emits them) shares one pass over the points.
+pub fn render_descriptors_as<T: Pixel>(
+    points: &[[f32; 3]],
+    normals: &[[f32; 3]],
+    poses: &[Pose],
+    ball_centres: Option<&[[f64; 3]]>,
+    grid: Option<&OccupancyGrid>,
+    p: &DescriptorParams,
+) -> Result<Vec<T>> {
+    check_inputs(points, normals, p, ball_centres, poses.len())?;
+    let tree = KdTree::from_f32(points);
+    let r = p.resolution;
+    let rr = r * r;
+    let channels = if grid.is_some() {
+        CHANNELS_WITH_UNKNOWN
+    } else {
+        CHANNELS
+    };
+    let per = channels * rr;
+    let mut out: Vec<T> = crate::buffer::zeroed(poses.len() * per);
+    let v = &p.volume;
+    let symmetric = v.lo[1] == -v.hi[1] && v.lo[2] == -v.hi[2];
+    const POSES_PER_CHUNK: usize = 16;
+    out.par_chunks_mut((per * POSES_PER_CHUNK).max(1))
+        .enumerate()
+        .for_each(|(chunk, imgs)| {
+            let mut s = Scratch::new(r);
+            let n = imgs.len() / per; // per > 0: resolution >= 1 is checked
+            let first = chunk * POSES_PER_CHUNK;
+            let ball_of = |m: usize| {
+                p.ball_radius
+                    .zip(ball_centres)
+                    .map(|(br, c)| (Vector3::from(c[m]), br))
+            };
+            let mut k = 0;
+            while k < n {
+                let m = first + k;
+                accumulate(
+                    &tree,
+                    normals,
+                    &poses[m],
+                    ball_of(m),
+                    p,
+                    &mut s.acc,
+                    &mut s.touched,
+                );
+                let pair = symmetric
+                    && k + 1 < n
+                    && is_twin_of(&poses[m], &poses[m + 1])
+                    && ball_centres.is_none_or(|c| c[m] == c[m + 1]);
+                if pair {
+                    mirror_into_twin(&s.acc, &s.touched, r, &mut s.acc_twin, &mut s.touched_twin);
+                }
+                let count = if pair { 2 } else { 1 };
+                for j in 0..count {
+                    let img = &mut imgs[(k + j) * per..(k + j + 1) * per];
+                    let (acc, touched) = if j == 0 {
+                        (&mut s.acc, &mut s.touched)
+                    } else {
+                        (&mut s.acc_twin, &mut s.touched_twin)
+                    };
+                    finish(
+                        acc,
+                        touched,
+                        r,
+                        &mut s.work,
+                        &mut s.tmp,
+                        &mut img[..CHANNELS * rr],
+                    );
+                    if let Some(g) = grid {
+                        render_unknown(g, &poses[m + j], p, &mut s.tmp, &mut s.unknown);
+                        for (o, u) in img[CHANNELS * rr..].iter_mut().zip(&s.unknown) {
+                            *o = T::from_unit(*u);
+                        }
+                    }
+                }
+                k += count;
+            }
+        });
+    Ok(out)
+}
+
+/// [`render_descriptors_as`] with `f32` images in [0, 1].
 pub fn render_descriptors(
     points: &[[f32; 3]],
     normals: &[[f32; 3]],
@@ -401,54 +676,7 @@ pub fn render_descriptors(
     grid: Option<&OccupancyGrid>,
     p: &DescriptorParams,
 ) -> Result<Vec<f32>> {
-    check_inputs(points, normals, p, ball_centres, poses.len())?;
-    let tree = KdTree::from_f32(points);
-    let r = p.resolution;
-    let channels = if grid.is_some() {
-        CHANNELS_WITH_UNKNOWN
-    } else {
-        CHANNELS
-    };
-    let per = channels * r * r;
-    let mut out = vec![0.0f32; poses.len() * per];
-    // Fixed chunks of poses, one scratch each: the work split (and so the result) does not depend
-    // on the thread count, and the scratch is not re-allocated per descriptor.
-    const POSES_PER_CHUNK: usize = 16;
-    out.par_chunks_mut((per * POSES_PER_CHUNK).max(1))
-        .enumerate()
-        .for_each(|(chunk, imgs)| {
-            let mut scratch = Scratch::new(r);
-            for (k, img) in imgs.chunks_mut(per).enumerate() {
-                let m = chunk * POSES_PER_CHUNK + k;
-                let pose = &poses[m];
-                let ball = p
-                    .ball_radius
-                    .zip(ball_centres)
-                    .map(|(br, c)| (Vector3::from(c[m]), br));
-                render_one(
-                    &tree,
-                    normals,
-                    pose,
-                    ball,
-                    p,
-                    &mut scratch,
-                    &mut img[..CHANNELS * r * r],
-                );
-                if let Some(g) = grid {
-                    render_unknown(g, pose, p, &mut scratch.tmp, &mut img[CHANNELS * r * r..]);
-                }
-            }
-        });
-    Ok(out)
-}
-
-/// Quantises [0, 1] images to bytes: round(255·v).
-pub fn to_u8(images: &[f32]) -> Vec<u8> {
-    // v ≥ 0, so adding one half and truncating rounds half away from zero like `f32::round`.
-    images
-        .iter()
-        .map(|&v| (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8)
-        .collect()
+    render_descriptors_as::<f32>(points, normals, poses, ball_centres, grid, p)
 }
 
 #[cfg(test)]

@@ -128,6 +128,17 @@ impl KdTree {
         s
     }
 
+    /// Squared distance from `q` to the farthest corner of the node's box.
+    #[inline]
+    fn box_max_dist2(node: &Node, q: &[f64; 3]) -> f64 {
+        let mut s = 0.0;
+        for ((&c, &lo), &hi) in q.iter().zip(&node.lo).zip(&node.hi) {
+            let v = (c - lo).abs().max((hi - c).abs());
+            s += v * v;
+        }
+        s
+    }
+
     /// Indices of all points with squared distance `≤ r²` from `q`, in increasing index order.
     pub fn within_radius(&self, q: &[f64; 3], r: f64, out: &mut Vec<usize>) {
         self.within_radius_unsorted(q, r, out);
@@ -159,6 +170,97 @@ impl KdTree {
                 stack.push(node.right);
             }
         }
+    }
+
+    /// Calls `f(index, point)` for every point with squared distance `≤ r²` from `q`, in the
+    /// tree's deterministic traversal order, without collecting indices (hot loops).
+    #[inline]
+    pub fn for_each_within_radius(
+        &self,
+        q: &[f64; 3],
+        r: f64,
+        mut f: impl FnMut(usize, &[f64; 3]),
+    ) {
+        if self.nodes.is_empty() {
+            return;
+        }
+        let r2 = r * r;
+        // A balanced tree over < 2^40 points is < 64 levels deep: a fixed stack suffices.
+        let mut stack = [0usize; 128];
+        let mut top = 1;
+        while top > 0 {
+            top -= 1;
+            let node = &self.nodes[stack[top]];
+            if Self::box_dist2(node, q) > r2 {
+                continue;
+            }
+            if node.left == usize::MAX {
+                for &i in &self.order[node.start..node.end] {
+                    let p = &self.points[i];
+                    if dist2(p, q) <= r2 {
+                        f(i, p);
+                    }
+                }
+            } else {
+                stack[top] = node.left;
+                stack[top + 1] = node.right;
+                top += 2;
+            }
+        }
+    }
+
+    /// True when `pred` holds for some point with squared distance `≤ r²` from `q`; stops at the
+    /// first such point.
+    pub fn any_within_radius(
+        &self,
+        q: &[f64; 3],
+        r: f64,
+        pred: impl FnMut(&[f64; 3]) -> bool,
+    ) -> bool {
+        self.any_within_radius_outside(q, r, q, -1.0, pred)
+    }
+
+    /// Like [`KdTree::any_within_radius`] but ignoring every point within `inner_r` of `inner`
+    /// (squared distance `≤ inner_r²`); whole subtrees inside that ball are skipped.
+    pub fn any_within_radius_outside(
+        &self,
+        q: &[f64; 3],
+        r: f64,
+        inner: &[f64; 3],
+        inner_r: f64,
+        mut pred: impl FnMut(&[f64; 3]) -> bool,
+    ) -> bool {
+        if self.nodes.is_empty() {
+            return false;
+        }
+        let r2 = r * r;
+        let inner_r2 = if inner_r < 0.0 {
+            -1.0
+        } else {
+            inner_r * inner_r
+        };
+        let mut stack = [0usize; 128];
+        let mut top = 1;
+        while top > 0 {
+            top -= 1;
+            let node = &self.nodes[stack[top]];
+            if Self::box_dist2(node, q) > r2 || Self::box_max_dist2(node, inner) <= inner_r2 {
+                continue;
+            }
+            if node.left == usize::MAX {
+                for &i in &self.order[node.start..node.end] {
+                    let p = &self.points[i];
+                    if dist2(p, q) <= r2 && dist2(p, inner) > inner_r2 && pred(p) {
+                        return true;
+                    }
+                }
+            } else {
+                stack[top] = node.left;
+                stack[top + 1] = node.right;
+                top += 2;
+            }
+        }
+        false
     }
 
     /// Number of points with squared distance `≤ r²` from `q`.
@@ -271,6 +373,14 @@ mod tests {
             let want: Vec<usize> = (0..pts.len()).filter(|&i| dist2(&pts[i], &q) <= r * r).collect();
             prop_assert_eq!(&idx, &want);
             prop_assert_eq!(tree.count_within_radius(&q, r), want.len());
+            // Early-exit search outside an inner ball, with a predicate, against brute force.
+            let inner = [q[0] + 0.1, q[1], q[2]];
+            let pred = |p: &[f64; 3]| p[2] > 0.0;
+            let brute = pts.iter().any(|p| dist2(p, &q) <= r * r && dist2(p, &inner) > 0.25 * r * r && pred(p));
+            prop_assert_eq!(tree.any_within_radius_outside(&q, r, &inner, 0.5 * r, pred), brute);
+            let mut visited = 0;
+            tree.for_each_within_radius(&q, r, |_, _| visited += 1);
+            prop_assert_eq!(visited, want.len());
         }
     }
 }

@@ -7,6 +7,7 @@
 //!
 //! This crate has no Python dependency: `rust/py` holds the thin PyO3 bindings.
 
+pub mod buffer;
 pub mod camera;
 pub mod candidates;
 pub mod cloud;

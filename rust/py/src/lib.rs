@@ -5,8 +5,8 @@
 use nalgebra::Vector3;
 use numpy::ndarray::{Array1, Array2, Array3, Array4};
 use numpy::{
-    IntoPyArray, PyArray1, PyArray2, PyArray3, PyArray4, PyArrayMethods, PyReadonlyArray1,
-    PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods,
+    IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
+    PyReadonlyArray3, PyUntypedArrayMethods,
 };
 use pydesc_core::camera::{self, CameraPose, Intrinsics};
 use pydesc_core::candidates::{self, CandidateParams, Hand, HandGeometry};
@@ -727,35 +727,31 @@ fn render_descriptors<'py>(
         unknown_lattice,
     };
     let n = poses.len();
-    let images = py
-        .detach(|| {
-            descriptor::render_descriptors(
-                pts,
-                nrm,
-                &poses,
-                centres.as_deref(),
-                occupancy.as_ref(),
-                &p,
-            )
-        })
-        .map_err(to_py)?;
     let c = if occupancy.is_some() {
         descriptor::CHANNELS_WITH_UNKNOWN
     } else {
         descriptor::CHANNELS
     };
     let shape = (n, c, resolution, resolution);
+    let (grid, centres) = (occupancy.as_ref(), centres.as_deref());
     if as_uint8 {
-        let bytes = py.detach(|| descriptor::to_u8(&images));
+        let bytes = py
+            .detach(|| descriptor::render_descriptors_as::<u8>(pts, nrm, &poses, centres, grid, &p))
+            .map_err(to_py)?;
         Ok(Array4::from_shape_vec(shape, bytes)
             .expect("sizes agree")
             .into_pyarray(py)
             .into_any())
     } else {
-        let arr: Bound<'py, PyArray4<f32>> = Array4::from_shape_vec(shape, images)
+        let images = py
+            .detach(|| {
+                descriptor::render_descriptors_as::<f32>(pts, nrm, &poses, centres, grid, &p)
+            })
+            .map_err(to_py)?;
+        Ok(Array4::from_shape_vec(shape, images)
             .expect("sizes agree")
-            .into_pyarray(py);
-        Ok(arr.into_any())
+            .into_pyarray(py)
+            .into_any())
     }
 }
 
