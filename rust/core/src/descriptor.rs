@@ -363,39 +363,6 @@ fn dilate_region(
     }
 }
 
-/// Min–max normalises `n` channels (consecutive `r × r` images) jointly over a region outside
-/// which they are zero; when the region is not the whole image those zeros count in the minimum.
-fn normalise_region(
-    chans: &mut [f32],
-    n: usize,
-    r: usize,
-    (r0, r1, c0, c1): (usize, usize, usize, usize),
-) {
-    let rr = r * r;
-    let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
-    for k in 0..n {
-        for row in r0..r1 {
-            for &v in &chans[k * rr + row * r + c0..k * rr + row * r + c1] {
-                lo = if v < lo { v } else { lo };
-                hi = if v > hi { v } else { hi };
-            }
-        }
-    }
-    if !(r0 == 0 && c0 == 0 && r1 == r && c1 == r) {
-        lo = lo.min(0.0);
-    }
-    let range = hi as f64 - lo as f64;
-    let flat = range.is_nan() || range < 1e-12;
-    let inv = if flat { 0.0 } else { (1.0 / range) as f32 };
-    for k in 0..n {
-        for row in r0..r1 {
-            for v in &mut chans[k * rr + row * r + c0..k * rr + row * r + c1] {
-                *v = if flat { 0.0 } else { (*v - lo) * inv };
-            }
-        }
-    }
-}
-
 /// Turns sums into the 12 channels, dilates and normalises them inside the touched region of each
 /// projection, writes them to `out` (12 × r × r, zero on entry) and leaves `acc` and `work` zero.
 fn finish<T: Pixel>(
@@ -407,8 +374,12 @@ fn finish<T: Pixel>(
     out: &mut [T],
 ) {
     let rr = r * r;
-    // Per projection: min row, max row, min column, max column of the touched cells.
+    // Per projection: min row, max row, min column, max column of the touched cells, and the
+    // maxima of the normal channels (jointly) and of the depth channel. Dilation copies values, so
+    // these are also the maxima after dilation.
     let mut bbox = [[usize::MAX, 0, usize::MAX, 0]; 3];
+    let mut max_normal = [0.0f32; 3];
+    let mut max_depth = [0.0f32; 3];
     for &idx in touched.iter() {
         let idx = idx as usize;
         let (proj, pix) = (idx / rr, idx % rr);
@@ -419,10 +390,22 @@ fn finish<T: Pixel>(
         let norm = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
         if norm > 0.0 {
             for k in 0..3 {
-                work[base + k * rr + pix] = (a[k] / norm).abs();
+                let v = (a[k] / norm).abs();
+                work[base + k * rr + pix] = v;
+                max_normal[proj] = if v > max_normal[proj] {
+                    v
+                } else {
+                    max_normal[proj]
+                };
             }
         }
-        work[base + 3 * rr + pix] = 1.0 - a[3] / a[4];
+        let d = 1.0 - a[3] / a[4];
+        work[base + 3 * rr + pix] = d;
+        max_depth[proj] = if d > max_depth[proj] {
+            d
+        } else {
+            max_depth[proj]
+        };
         let b = &mut bbox[proj];
         b[0] = b[0].min(row);
         b[1] = b[1].max(row);
@@ -434,13 +417,14 @@ fn finish<T: Pixel>(
         if b[0] == usize::MAX {
             continue;
         }
-        // Dilation spreads one cell beyond the touched box.
+        // Dilation spreads one cell beyond the touched box; outside it everything is zero.
         let region = (
             b[0].saturating_sub(1),
             (b[1] + 2).min(r),
             b[2].saturating_sub(1),
             (b[3] + 2).min(r),
         );
+        let (r0, r1, c0, c1) = region;
         let base = proj * 4 * rr;
         for k in 0..4 {
             dilate_region(
@@ -450,17 +434,40 @@ fn finish<T: Pixel>(
                 region,
             );
         }
-        normalise_region(&mut work[base..base + 3 * rr], 3, r, region);
-        normalise_region(&mut work[base + 3 * rr..base + 4 * rr], 1, r, region);
-        let (r0, r1, c0, c1) = region;
+        // Min–max normalisation (normal channels jointly, depth alone). Values are ≥ 0 and the
+        // cells outside the region are 0, so the minimum is 0 unless the region is the whole image.
+        let full = r0 == 0 && c0 == 0 && r1 == r && c1 == r;
+        let region_min = |first: usize, n: usize| {
+            let mut lo = f32::INFINITY;
+            for k in first..first + n {
+                for row in r0..r1 {
+                    let at = base + k * rr + row * r;
+                    for &v in &work[at + c0..at + c1] {
+                        lo = if v < lo { v } else { lo };
+                    }
+                }
+            }
+            lo
+        };
+        let scaling = |lo: f32, hi: f32| {
+            let range = hi as f64 - lo as f64;
+            if range.is_nan() || range < 1e-12 {
+                (lo, 0.0f32) // flat: every value maps to 0
+            } else {
+                (lo, (1.0 / range) as f32)
+            }
+        };
+        let normal = scaling(if full { region_min(0, 3) } else { 0.0 }, max_normal[proj]);
+        let depth = scaling(if full { region_min(3, 1) } else { 0.0 }, max_depth[proj]);
         for k in 0..4 {
+            let (lo, inv) = if k < 3 { normal } else { depth };
             for row in r0..r1 {
                 let at = base + k * rr + row * r;
                 for (o, w) in out[at + c0..at + c1]
                     .iter_mut()
                     .zip(&mut work[at + c0..at + c1])
                 {
-                    *o = T::from_unit(*w);
+                    *o = T::from_unit((*w - lo) * inv);
                     *w = 0.0;
                 }
             }
