@@ -725,6 +725,44 @@ mod tests {
     }
 
     #[test]
+    fn twin_rendered_by_mirroring_equals_direct_rendering() {
+        // A half cylinder, seen by a generic hand and its twin.
+        let mut pts = Vec::new();
+        let mut nrm = Vec::new();
+        for i in 0..80 {
+            let a = 0.013 + i as f64 / 80.0 * std::f64::consts::PI;
+            for j in 0..30 {
+                pts.push([
+                    (0.031 * a.cos()) as f32,
+                    (0.031 * a.sin()) as f32,
+                    0.0071 + j as f32 * 0.0043,
+                ]);
+                nrm.push([a.cos() as f32, a.sin() as f32, 0.0]);
+            }
+        }
+        let (s, c) = 0.37f64.sin_cos();
+        let base = nalgebra::Matrix3::new(0.0, 0.0, 1.0, 0.0, 1.0, 0.0, -1.0, 0.0, 0.0);
+        let hand = Pose {
+            rotation: nalgebra::Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0) * base,
+            origin: Vector3::new(0.0013, 0.0021, 0.1713),
+        };
+        let mut twin = hand;
+        twin.rotation.set_column(1, &(-hand.rotation.column(1)));
+        twin.rotation.set_column(2, &(-hand.rotation.column(2)));
+        let p = DescriptorParams::default();
+        let pair = render_descriptors(&pts, &nrm, &[hand, twin], None, None, &p).unwrap();
+        let alone = render_descriptors(&pts, &nrm, &[twin], None, None, &p).unwrap();
+        let n = 12 * 3600;
+        assert!(pair[n..].iter().any(|&v| v > 0.5));
+        let max_diff = pair[n..]
+            .iter()
+            .zip(&alone)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f32, f32::max);
+        assert!(max_diff < 1e-5, "max difference {max_diff}");
+    }
+
+    #[test]
     fn empty_cloud_gives_zeros() {
         let img = render_descriptors(
             &[],
