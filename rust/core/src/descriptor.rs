@@ -236,6 +236,7 @@ fn accumulate(
     let (c_local, radius) = v.centre_and_radius();
     let centre = pose.origin + pose.rotation * c_local;
     let rt = pose.rotation.transpose();
+    let rt32 = [0, 1, 2].map(|i| [0, 1, 2].map(|j| rt[(i, j)] as f32));
     let scale = [0, 1, 2].map(|d| r as f64 / (v.hi[d] - v.lo[d]));
     let inv_extent = [0, 1, 2].map(|d| 1.0 / (v.hi[d] - v.lo[d]));
     tree.for_each_within_radius(&[centre.x, centre.y, centre.z], radius, |i, w| {
@@ -246,30 +247,55 @@ fn accumulate(
             }
         }
         let q = rt * (w - pose.origin);
-        if !(0..3).all(|d| q[d] >= v.lo[d] && q[d] <= v.hi[d]) {
+        let inside = (q[0] >= v.lo[0])
+            & (q[0] <= v.hi[0])
+            & (q[1] >= v.lo[1])
+            & (q[1] <= v.hi[1])
+            & (q[2] >= v.lo[2])
+            & (q[2] <= v.hi[2]);
+        if !inside {
             return;
         }
-        let n = Vector3::new(
-            normals[i][0] as f64,
-            normals[i][1] as f64,
-            normals[i][2] as f64,
-        );
-        let m = rt * n;
-        let cells = [0, 1, 2].map(|d| cell(q[d], v.lo[d], scale[d], r));
-        let depth = [0, 1, 2].map(|d| ((q[d] - v.lo[d]) * inv_extent[d]) as f32);
+        // Normals only enter sums, never binning: f32 is enough.
+        let n = normals[i];
+        let row = |k: usize| rt32[k][0] * n[0] + rt32[k][1] * n[1] + rt32[k][2] * n[2];
+        let m = [row(0), row(1), row(2)];
+        let cells = [
+            cell(q[0], v.lo[0], scale[0], r),
+            cell(q[1], v.lo[1], scale[1], r),
+            cell(q[2], v.lo[2], scale[2], r),
+        ];
+        let depth = [
+            ((q[0] - v.lo[0]) * inv_extent[0]) as f32,
+            ((q[1] - v.lo[1]) * inv_extent[1]) as f32,
+            ((q[2] - v.lo[2]) * inv_extent[2]) as f32,
+        ];
         for (proj, &[ra, ca, da]) in PROJECTIONS.iter().enumerate() {
             let idx = proj * rr + cells[ra] * r + cells[ca];
             let a = &mut acc[idx];
             if a[4] == 0.0 {
-                touched.push(idx as u32);
+                touched.push(pack(proj, cells[ra], cells[ca]));
             }
-            a[0] += m.x as f32;
-            a[1] += m.y as f32;
-            a[2] += m.z as f32;
+            a[0] += m[0];
+            a[1] += m[1];
+            a[2] += m[2];
             a[3] += depth[da];
             a[4] += 1.0;
         }
     });
+}
+
+/// A touched cell as `projection << 28 | row << 14 | column` (resolution ≤ 1024 < 2^14), so that
+/// no integer division is needed to recover it.
+#[inline(always)]
+fn pack(proj: usize, row: usize, col: usize) -> u32 {
+    ((proj << 28) | (row << 14) | col) as u32
+}
+
+#[inline(always)]
+fn unpack(cell: u32) -> (usize, usize, usize) {
+    let c = cell as usize;
+    (c >> 28, (c >> 14) & 0x3FFF, c & 0x3FFF)
 }
 
 /// True when `b` is exactly the 180° twin of `a` about the approach (y and z negated).
@@ -291,17 +317,16 @@ fn mirror_into_twin(
     twin_touched: &mut Vec<u32>,
 ) {
     let rr = r * r;
-    for &idx in touched {
-        let idx = idx as usize;
-        let (proj, pix) = (idx / rr, idx % rr);
-        let (row, col) = (pix / r, pix % r);
+    for &cell in touched {
+        let (proj, row, col) = unpack(cell);
+        let idx = proj * rr + row * r + col;
         // P0 = (x, y | z), P1 = (z, y | x), P2 = (x, z | y).
         let (row2, flip_depth) = match proj {
             1 => (r - 1 - row, false),
             _ => (row, true),
         };
         let a = acc[idx];
-        let j = proj * rr + row2 * r + (r - 1 - col);
+        let (col2, j) = (r - 1 - col, proj * rr + row2 * r + (r - 1 - col));
         twin[j] = [
             a[0],
             -a[1],
@@ -309,7 +334,7 @@ fn mirror_into_twin(
             if flip_depth { a[4] - a[3] } else { a[3] },
             a[4],
         ];
-        twin_touched.push(j as u32);
+        twin_touched.push(pack(proj, row2, col2));
     }
 }
 
@@ -380,17 +405,18 @@ fn finish<T: Pixel>(
     let mut bbox = [[usize::MAX, 0, usize::MAX, 0]; 3];
     let mut max_normal = [0.0f32; 3];
     let mut max_depth = [0.0f32; 3];
-    for &idx in touched.iter() {
-        let idx = idx as usize;
-        let (proj, pix) = (idx / rr, idx % rr);
-        let (row, col) = (pix / r, pix % r);
+    for &cell in touched.iter() {
+        let (proj, row, col) = unpack(cell);
+        let pix = row * r + col;
+        let idx = proj * rr + pix;
         let a = acc[idx];
         acc[idx] = [0.0; 5];
         let base = proj * 4 * rr;
-        let norm = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-        if norm > 0.0 {
+        let norm2 = a[0] * a[0] + a[1] * a[1] + a[2] * a[2];
+        if norm2 > 0.0 {
+            let inv = 1.0 / norm2.sqrt();
             for k in 0..3 {
-                let v = (a[k] / norm).abs();
+                let v = a[k].abs() * inv;
                 work[base + k * rr + pix] = v;
                 max_normal[proj] = if v > max_normal[proj] {
                     v
