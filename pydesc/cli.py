@@ -1,4 +1,6 @@
-"""Command line: ``pydesc demo`` (the main job) and ``pydesc pictures`` (grasps of a mesh file)."""
+"""Command line: ``pydesc demo`` (the main job), ``pydesc scene`` (settled, sensed scenes and their
+pictures), ``pydesc objects`` (build or import an object set and draw it), ``pydesc pictures``
+(grasps of one mesh file)."""
 
 from __future__ import annotations
 
@@ -6,8 +8,6 @@ import argparse
 import json
 import sys
 from pathlib import Path
-
-import numpy as np
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -19,41 +19,16 @@ def _demo(args: argparse.Namespace) -> int:
     return 0
 
 
-def _load_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices and triangles of a Wavefront OBJ (v / f lines; polygons fanned) or an .npz with
-    ``vertices`` and ``faces``."""
-    from pydesc.geometry import GeometryError
-
-    if not path.exists():
-        raise GeometryError(f"invalid argument `mesh`: {path} does not exist")
-    if path.suffix == ".npz":
-        data = np.load(path)
-        return data["vertices"], data["faces"]
-    verts, faces = [], []
-    for line in path.read_text(errors="replace").splitlines():
-        parts = line.split()
-        if not parts:
-            continue
-        if parts[0] == "v" and len(parts) >= 4:
-            verts.append([float(x) for x in parts[1:4]])
-        elif parts[0] == "f" and len(parts) >= 4:
-            idx = [int(p.split("/")[0]) for p in parts[1:]]
-            idx = [i - 1 if i > 0 else len(verts) + i for i in idx]
-            faces += [[idx[0], idx[k], idx[k + 1]] for k in range(1, len(idx) - 1)]
-    if not verts or not faces:
-        raise GeometryError(f"invalid argument `mesh`: {path} has no vertices or faces")
-    return np.array(verts), np.array(faces)
-
-
 def _pictures(args: argparse.Namespace) -> int:
     from pydesc import geometry as g
-    from pydesc.objects import table_mesh
+    from pydesc.objects.imported import load_mesh_file
+    from pydesc.objects.lathe import table_mesh
     from pydesc.plots import plot_descriptor, plot_grasps
 
-    v, f = _load_mesh(Path(args.mesh))
-    v = v * args.scale
-    v = v - [0.0, 0.0, v[:, 2].min()]  # rest the mesh on the table
-    views, cloud = g.observe([(v, f), table_mesh()], seed=args.seed)
+    model = load_mesh_file(
+        args.mesh, args.category, unit_scale=args.scale, repair=args.repair, decomposition="convex_hull"
+    )
+    views, cloud = g.observe([(model.vertices, model.faces), table_mesh()], seed=args.seed)
     cand = g.sample_grasp_candidates(cloud, g.CandidateConfig(n_samples=args.samples), seed=args.seed)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -64,6 +39,96 @@ def _pictures(args: argparse.Namespace) -> int:
     return 0
 
 
+def _object_source(args: argparse.Namespace):
+    from pydesc.sim.runs import ObjectSource
+
+    start, count = None, 10
+    if args.object_seeds:
+        try:
+            first, _, n = args.object_seeds.partition(":")
+            start, count = int(first), int(n or 10)
+        except ValueError:
+            raise ValueError(f"--object-seeds expects START:COUNT, got {args.object_seeds!r}") from None
+    return ObjectSource(args.category, args.split, start, count, args.objects)
+
+
+def _seed_list(args: argparse.Namespace) -> list[int]:
+    if args.count < 1:
+        raise ValueError(f"--count must be at least 1, got {args.count}")
+    return list(range(args.seed, args.seed + args.count))
+
+
+def _scene(args: argparse.Namespace) -> int:
+    from pydesc.geometry import SensorConfig
+    from pydesc.sim.runs import load_objects, run_scenes
+    from pydesc.sim.sensing import SensingConfig
+
+    sensing = SensingConfig(
+        sensor=SensorConfig(depth_noise_std_m=args.depth_noise_m),
+        camera_rotation_noise_deg=args.pose_noise_deg,
+        camera_translation_noise_m=args.pose_noise_m,
+    )
+    objects = load_objects(_object_source(args))
+    records = run_scenes(objects, args.kind, _seed_list(args), args.out, sensing=sensing, face=args.face)
+    for r in records:
+        s = r.summary()
+        line = (
+            f"{s['kind']} {s['seed']}: {len(s['objects'])} object(s), "
+            f"{'at rest' if s['complete'] else 'NOT settled'}"
+            f" after {s['steps']} steps, {s['cloud_voxels']} voxels, "
+            f"{s['ms_build_and_settle']:.0f} ms scene + {s['ms_sense']:.0f} ms sensing"
+        )
+        if "registration" in s:
+            before, after = s["registration"][0]["object_point_error_mm"]
+            line += f", registration {before:.1f} -> {after:.1f} mm"
+        print(line)
+    print(f"pictures and scenes.json in {Path(args.out).resolve()}")
+    return 0
+
+
+def _objects(args: argparse.Namespace) -> int:
+    from pydesc.objects.pictures import plot_objects
+    from pydesc.sim.runs import load_objects
+
+    objects = load_objects(_object_source(args))
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = [
+        {
+            "id": m.object_id,
+            "height_m": round(m.height_m, 4),
+            "volume_cm3": round(m.volume_m3 * 1e6, 2),
+            "mass_kg": round(m.mass_kg, 4),
+            "convex_parts": len(m.convex_parts),
+            "source": m.source,
+        }
+        for m in objects
+    ]
+    (out / "objects.json").write_text(json.dumps(rows, indent=1))
+    picture = plot_objects(objects[: args.max_pictures], out / "objects.png")
+    for r in rows:
+        size = f"{r['height_m']:.3f} m  {r['volume_cm3']:8.1f} cm3  {r['mass_kg']:.3f} kg"
+        print(f"{r['id']:>24}  {size}  {r['convex_parts']} parts")
+    print(f"{len(rows)} objects; {picture} and objects.json in {out.resolve()}")
+    return 0
+
+
+def _add_object_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--category", default="mug", help="object category (default mug)")
+    parser.add_argument(
+        "--split", default="train", choices=["train", "test"], help="paper pool (default train)"
+    )
+    parser.add_argument(
+        "--object-seeds",
+        default=None,
+        metavar="START:COUNT",
+        help="generate these seeds instead of a paper pool",
+    )
+    parser.add_argument(
+        "--objects", default=None, metavar="FOLDER", help="import the meshes of a folder instead"
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="pydesc", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -72,21 +137,44 @@ def main(argv: list[str] | None = None) -> int:
     demo.add_argument("--samples", type=int, default=None, help="grasp samples (default: paper's 100 / 150)")
     demo.add_argument("--seed", type=int, default=0)
     demo.set_defaults(func=_demo)
+    scene = sub.add_parser(
+        "scene", help="settle scenes in SAPIEN, sense them, write pictures and scenes.json"
+    )
+    scene.add_argument("--kind", default="isolation", choices=["isolation", "clutter"])
+    _add_object_options(scene)
+    scene.add_argument("--seed", type=int, default=0, help="first scene seed")
+    scene.add_argument("--count", type=int, default=1, help="number of scenes")
+    scene.add_argument("--face", default=None, help="isolation: the face to rest on (default: drawn)")
+    scene.add_argument("--depth-noise-m", type=float, default=0.0, help="depth noise std (default 0, paper)")
+    scene.add_argument("--pose-noise-deg", type=float, default=0.0, help="camera rotation noise std")
+    scene.add_argument("--pose-noise-m", type=float, default=0.0, help="camera translation noise std")
+    scene.add_argument("--out", default="out/scene")
+    scene.set_defaults(func=_scene)
+    objs = sub.add_parser("objects", help="build (or import) an object set, list it and draw it")
+    _add_object_options(objs)
+    objs.add_argument("--max-pictures", type=int, default=24, help="objects drawn in objects.png")
+    objs.add_argument("--out", default="out/objects")
+    objs.set_defaults(func=_objects)
     pics = sub.add_parser("pictures", help="grasp candidates and a descriptor of one mesh file")
-    pics.add_argument("mesh", help="an .obj file or an .npz with vertices/faces")
-    pics.add_argument("--scale", type=float, default=1.0, help="multiply vertices by this to get metres")
+    pics.add_argument("mesh", help="a mesh file: .obj, .stl, .ply, .glb or .gltf")
+    pics.add_argument("--category", default="bottle", help="object category (for its mass)")
+    pics.add_argument("--scale", type=float, default=None, help="multiply vertices by this to get metres")
+    pics.add_argument("--repair", action="store_true", help="repair open or inside-out meshes")
     pics.add_argument("--out", default="out/pictures")
     pics.add_argument("--samples", type=int, default=100)
     pics.add_argument("--seed", type=int, default=0)
     pics.set_defaults(func=_pictures)
     args = parser.parse_args(argv)
-    from pydesc.geometry import GeometryError
+    from pydesc.sim.physics import SimulationError
 
     try:
         return int(args.func(args))
-    except GeometryError as exc:
+    except (ValueError, FileNotFoundError) as exc:  # GeometryError, MeshError, unknown category, ...
         print(f"pydesc: error: {exc}", file=sys.stderr)
         return 2
+    except SimulationError as exc:
+        print(f"pydesc: simulation error: {exc}", file=sys.stderr)
+        return 3
 
 
 if __name__ == "__main__":

@@ -1,5 +1,6 @@
-"""The README's main job (for now): sense a bottle and seven mugs with the paper's two views,
-sample GPD-style grasps, render their descriptors and write pictures a person can check."""
+"""The README's main job (for now): a bottle of the paper's test pool alone on the table and a
+clutter of seven test-pool mugs, both settled by SAPIEN physics and sensed by the paper's two
+views; then GPD-style grasp candidates and their descriptors, and pictures a person can check."""
 
 from __future__ import annotations
 
@@ -10,19 +11,19 @@ from pathlib import Path
 import numpy as np
 
 from pydesc import geometry as g
-from pydesc.objects import bottle_mesh, seven_mug_scene, table_mesh
+from pydesc.objects.pools import load_pool
 from pydesc.plots import plot_depth_views, plot_descriptor, plot_grasps
+from pydesc.sim.pictures import plot_scene
+from pydesc.sim.scenes import SettledScene, make_clutter_scene, make_isolation_scene
+from pydesc.sim.sensing import sense_scene
 
 
-def _scenes() -> dict[str, tuple[list, np.ndarray]]:
-    table = table_mesh()
-    bottle = [bottle_mesh(), table]
-    mugs = seven_mug_scene(seed=0)
-    mug_meshes = [(v, f) for v, f, _ in mugs] + [table]
-    mug_poses = np.stack([T for _, _, T in mugs] + [np.eye(4)])
+def _scenes(seed: int) -> dict[str, SettledScene]:
+    bottles = load_pool("bottle", "test", progress=True)
+    mugs = load_pool("mug", "test", progress=True)
     return {
-        "bottle": (bottle, np.stack([np.eye(4), np.eye(4)])),
-        "seven_mugs": (mug_meshes, mug_poses),
+        "bottle": make_isolation_scene(bottles[seed % len(bottles)], seed, face="upright"),
+        "seven_mugs": make_clutter_scene(mugs, seed),
     }
 
 
@@ -32,11 +33,13 @@ def run_demo(out_dir: str | Path = "out/demo", n_samples: int | None = None, see
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     summary: dict[str, dict] = {}
-    for name, (meshes, poses) in _scenes().items():
+    for name, scene in _scenes(seed).items():
         samples = n_samples or (100 if name == "bottle" else 150)  # paper: isolation / clutter
         t0 = time.perf_counter()
-        views, cloud = g.observe(meshes, poses, seed=seed)
+        sensed = sense_scene(scene, seed=seed)
+        views, cloud = sensed.views, sensed.cloud
         t1 = time.perf_counter()
+        plot_scene(scene, sensed, out / f"{name}_scene.png")
         cand = g.sample_grasp_candidates(cloud, g.CandidateConfig(n_samples=samples), seed=seed)
         t2 = time.perf_counter()
         images = g.render_descriptors(cloud, cand.poses)
@@ -63,6 +66,9 @@ def run_demo(out_dir: str | Path = "out/demo", n_samples: int | None = None, see
                 title=f"{name}: 15-channel descriptor (unknown space)",
             )
         summary[name] = {
+            "objects": [m.object_id for m in scene.models],
+            "settled": scene.complete,
+            "physics_steps": scene.steps,
             "points": int(len(views.points)),
             "cloud_voxels": len(cloud),
             "samples_kept": int(len(cand.samples)),

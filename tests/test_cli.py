@@ -16,7 +16,7 @@ def test_demo_writes_pictures_and_summary(tmp_path):
     assert summary["bottle"]["grasp_candidates"] > 0
     assert summary["seven_mugs"]["cloud_voxels"] > summary["bottle"]["cloud_voxels"]
     for name in ("bottle", "seven_mugs"):
-        for kind in ("depth", "grasps", "descriptor", "descriptor15"):
+        for kind in ("scene", "depth", "grasps", "descriptor", "descriptor15"):
             assert (tmp_path / f"{name}_{kind}.png").stat().st_size > 10_000
 
 

@@ -29,7 +29,9 @@ class MeshError(ValueError):
     The message names the mesh (its file or object id)."""
 
 
-def validate_mesh(vertices: ArrayLike, faces: ArrayLike, name: str) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+def validate_mesh(
+    vertices: ArrayLike, faces: ArrayLike, name: str
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Checks a triangle mesh and returns it as ``(float64 (V,3), int64 (F,3))``.
 
     Raises :class:`MeshError` naming ``name`` when the mesh is empty, has wrong shapes, non-finite

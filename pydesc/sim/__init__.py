@@ -1,0 +1,1 @@
+"""Simulation: SAPIEN physics scenes (isolation, clutter) and two-view sensing by ray casting."""

@@ -1,0 +1,304 @@
+"""Two-view sensing of a settled scene (DESIGN.md §2).
+
+The scene's true meshes at their settled poses, and the table, are ray cast by the Rust core from
+the paper's two views; the views' points form the composite cloud (each point keeps the view that
+saw it), the table is removed (z < 2 mm) and the cloud voxelized at 2 mm, with normals.
+
+Optional depth noise (Gaussian along each ray) and camera-pose noise. View 0 defines the world frame
+(it is the camera calibrated against the table); pose noise perturbs where every other view believes
+it is, as an extrinsic calibration error would. With pose noise, each other view's points are
+registered onto view 0's by kiss-icp, coarse to fine, and the residual pose error is reported.
+
+Registration works in clutter (measured on 7 scenes at 3° and 1 cm of noise: object points
+15–39 mm off before, 2.7–5.6 mm after, median 3.8 mm, in ~0.5 s) but is unreliable for one isolated object: the two views see opposite sides of a
+nearly symmetric solid and overlap only on its top and the table, and point-to-point ICP then
+pulls the two half-shells together (the error often grows). See BENCHMARKS.md.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pydesc.geometry import (
+    Cloud,
+    CloudConfig,
+    DepthViews,
+    SensorConfig,
+    camera_poses,
+    process_cloud,
+    render_depth,
+)
+from pydesc.sim.physics import PhysicsConfig
+from pydesc.sim.scenes import SettledScene
+
+__all__ = ["RegistrationConfig", "RegistrationReport", "SensedScene", "SensingConfig", "sense_scene"]
+
+
+@dataclass(frozen=True)
+class RegistrationConfig:
+    """Coarse-to-fine point-to-point ICP (kiss-icp's voxel map and registration)."""
+
+    voxel_sizes_m: tuple[float, ...] = (0.02, 0.01, 0.005, 0.003)
+    """One ICP pass per voxel size, coarse to fine (a single pass stalled at 5–7° error)."""
+    max_correspondence_factor: float = 1.5
+    """Correspondences farther than this × the pass's voxel size are ignored."""
+    max_iterations: int = 30
+    """ICP iterations per pass."""
+    convergence: float = 1e-4
+    """Stop a pass when the update is smaller than this."""
+    roi_radius_m: float = 0.2
+    """Only points within this horizontal distance of the sensor target (and above 5 cm below the
+    table top) take part: far table points carry no information and swamp the objects."""
+
+
+@dataclass(frozen=True)
+class SensingConfig:
+    """What the sensor sees and how its cloud is processed."""
+
+    sensor: SensorConfig = field(default_factory=SensorConfig)
+    """Intrinsics, view placement and depth noise (paper: 2 views, 128×128, f = 220, no noise)."""
+    cloud: CloudConfig = field(default_factory=CloudConfig)
+    """Table removal, crop, voxelization and normals (paper: z < 2 mm removed, 2 mm voxels)."""
+    camera_translation_noise_m: float = 0.0
+    """Std of the believed-position error of every view but view 0, per axis, metres."""
+    camera_rotation_noise_deg: float = 0.0
+    """Std of the believed-orientation error of every view but view 0 (rotation angle), degrees."""
+    register_views: bool = True
+    """With pose noise, register each view onto view 0 (kiss-icp); off = fuse with the wrong poses."""
+    registration: RegistrationConfig = field(default_factory=RegistrationConfig)
+    include_table: bool = True
+    """The table top appears in the views (then is removed by the crop), as on a real sensor; it
+    matters for registration and for the free space of the unknown-space descriptor channels."""
+
+    def __post_init__(self) -> None:
+        if not (self.camera_translation_noise_m >= 0 and self.camera_rotation_noise_deg >= 0):
+            raise ValueError("SensingConfig: camera pose noise must be non-negative")
+
+    @property
+    def has_pose_noise(self) -> bool:
+        return self.camera_translation_noise_m > 0 or self.camera_rotation_noise_deg > 0
+
+
+@dataclass(frozen=True)
+class RegistrationReport:
+    """Pose error of one view relative to view 0, before and after registration."""
+
+    view: int
+    rotation_error_before_deg: float
+    translation_error_before_m: float
+    rotation_error_after_deg: float
+    translation_error_after_m: float
+    point_error_before_m: float
+    """RMS displacement of the view's object points from their true positions, before."""
+    point_error_after_m: float
+    """The same after registration: the error the fused cloud actually carries."""
+    seconds: float
+
+
+@dataclass(frozen=True, eq=False)
+class SensedScene:
+    """What the sensor produced for one scene."""
+
+    views: DepthViews
+    """Depth images and world points; points and camera poses are the *believed* ones."""
+    cloud: Cloud
+    """The processed composite cloud (table removed, voxelized, normals)."""
+    true_camera_poses: NDArray[np.float64]
+    """``(V, 4, 4)`` where the cameras really were."""
+    registration: tuple[RegistrationReport, ...] = ()
+    """One report per registered view (empty without pose noise)."""
+    object_index: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, np.int64))
+    """``(P,)`` for each view point, the scene object it lies on, −1 for the table."""
+
+
+def _rotation_angle_deg(R: NDArray[np.float64]) -> float:
+    return float(np.degrees(np.arccos(np.clip(0.5 * (np.trace(R) - 1.0), -1.0, 1.0))))
+
+
+def _axis_angle(rng: np.random.Generator, std_deg: float) -> NDArray[np.float64]:
+    if std_deg <= 0:
+        return np.eye(3)
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    angle = np.radians(rng.normal(0.0, std_deg))
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+
+
+def _noisy_poses(
+    true: NDArray[np.float64], config: SensingConfig, rng: np.random.Generator
+) -> NDArray[np.float64]:
+    believed = true.copy()
+    for v in range(1, len(true)):
+        delta = np.eye(4)
+        delta[:3, :3] = _axis_angle(rng, config.camera_rotation_noise_deg)
+        delta[:3, 3] = rng.normal(0.0, config.camera_translation_noise_m, size=3)
+        # The error is a small motion of the camera about its own centre, expressed in the world.
+        centre = true[v, :3, 3]
+        T_shift = np.eye(4)
+        T_shift[:3, 3] = centre
+        T_back = np.eye(4)
+        T_back[:3, 3] = -centre
+        believed[v] = T_shift @ delta @ T_back @ true[v]
+    return believed
+
+
+def _relative_error(T_est: NDArray[np.float64], T_true: NDArray[np.float64]) -> tuple[float, float]:
+    """Rotation [deg] and translation [m] of ``T_est⁻¹ T_true`` (both world-from-camera)."""
+    E = np.linalg.inv(T_est) @ T_true
+    return _rotation_angle_deg(E[:3, :3]), float(np.linalg.norm(E[:3, 3]))
+
+
+def register_points(
+    source: NDArray[np.float64],
+    target: NDArray[np.float64],
+    config: RegistrationConfig = RegistrationConfig(),
+) -> NDArray[np.float64]:
+    """``(4, 4)`` transform that moves ``source`` points onto ``target`` points (coarse-to-fine ICP)."""
+    from kiss_icp.mapping import VoxelHashMap
+    from kiss_icp.registration import Registration
+    from kiss_icp.voxelization import voxel_down_sample
+
+    if len(source) < 3 or len(target) < 3:
+        raise ValueError(
+            f"registration needs at least 3 points per cloud, got {len(source)} and {len(target)}"
+        )
+    registration = Registration(config.max_iterations, config.convergence, max_num_threads=1)
+    T = np.eye(4)
+    src = np.ascontiguousarray(source, dtype=np.float64)
+    tgt = np.ascontiguousarray(target, dtype=np.float64)
+    extent = float(np.ptp(np.concatenate([src, tgt]), axis=0).max()) + 1.0
+    for voxel in config.voxel_sizes_m:
+        voxel_map = VoxelHashMap(voxel_size=voxel, max_distance=extent * 10, max_points_per_voxel=20)
+        voxel_map.add_points(tgt)
+        sparse = voxel_down_sample(src, voxel * 0.5)
+        T = registration.align_points_to_map(
+            points=sparse,
+            voxel_map=voxel_map,
+            initial_guess=T,
+            max_correspondance_distance=config.max_correspondence_factor * voxel,
+            kernel=voxel / 3.0,
+        )
+    return np.asarray(T, dtype=np.float64)
+
+
+def _with_table(views: DepthViews, half_extent_m: float, seed: int, noise_std_m: float) -> DepthViews:
+    """Adds the table top (the square ``|x|, |y| <= half_extent_m`` of z = 0) to ray-cast views.
+
+    Objects rest on the table, so along any ray from a camera above it every object surface comes
+    before the table plane: the table never occludes an object, and only pixels without a return
+    can see it. Intersecting those rays with the plane in closed form is exact and costs a fraction
+    of casting them against a table mesh in the BVH (measured: ~2× faster sensing). Table returns
+    get mesh index ``u32::MAX - 1`` here, mapped to −1 by the caller.
+    """
+    k = views.intrinsics
+    n_views = views.depth.shape[0]
+    u = (np.arange(k.width) + 0.5 - k.cx) / k.fx
+    v = (np.arange(k.height) + 0.5 - k.cy) / k.fy
+    rays = np.stack(np.broadcast_arrays(u[None, :], v[:, None], np.ones((k.height, k.width))), axis=-1)
+    depth = views.depth.copy()
+    rng = np.random.default_rng([seed, 0x7AB1E])
+    for view in range(n_views):
+        T = views.camera_poses[view]
+        eye = T[:3, 3]
+        dirs_z = rays @ T[2, :3]  # world z-component of each pixel ray (optical-axis depth 1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = -eye[2] / dirs_z  # depth along the optical axis where the ray meets z = 0
+        hit_xy = eye[:2] + t[..., None] * (rays @ T[:2, :3].T)
+        on_table = (views.depth[view] == 0) & (dirs_z < 0) & np.all(np.abs(hit_xy) <= half_extent_m, axis=-1)
+        if noise_std_m > 0:
+            t = t + rng.normal(0.0, noise_std_m, size=t.shape)
+            on_table &= t > 0
+        depth[view][on_table] = t[on_table]
+    # Points, view and mesh indices rebuilt from the depth images, view by view, row-major.
+    points, view_index, mesh_index = [], [], []
+    object_pixels = views.depth > 0
+    order = np.flatnonzero(object_pixels.reshape(n_views, -1).ravel())  # where the caster's points sit
+    lookup = np.full(object_pixels.size, -1, dtype=np.int64)
+    lookup[order] = np.arange(len(order))
+    for view in range(n_views):
+        T = views.camera_poses[view]
+        hit = depth[view] > 0
+        p = (rays[hit] * depth[view][hit][:, None]) @ T[:3, :3].T + T[:3, 3]
+        flat = np.flatnonzero(hit.ravel()) + view * k.width * k.height
+        from_caster = lookup[flat]
+        mine = from_caster >= 0
+        p[mine] = views.points[from_caster[mine]]  # keep the caster's own object points bit for bit
+        points.append(p.astype(np.float32))
+        view_index.append(np.full(len(p), view, dtype=np.uint8))
+        m = np.full(len(p), np.iinfo(np.uint32).max - 1, dtype=np.uint32)
+        m[mine] = views.mesh_index[from_caster[mine]]
+        mesh_index.append(m)
+    return replace(
+        views,
+        depth=depth.astype(np.float32),
+        points=np.concatenate(points),
+        view_index=np.concatenate(view_index),
+        mesh_index=np.concatenate(mesh_index),
+    )
+
+
+def _roi(points: NDArray[np.float64], target: NDArray[np.float64], radius: float) -> NDArray[np.bool_]:
+    near = np.linalg.norm(points[:, :2] - target[:2], axis=1) < radius
+    return near & (points[:, 2] > target[2] - 0.05)
+
+
+def _rms(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
+    return float(np.sqrt(np.mean(np.sum((a - b) ** 2, axis=1)))) if len(a) else 0.0
+
+
+def sense_scene(
+    scene: SettledScene,
+    config: SensingConfig = SensingConfig(),
+    seed: int = 0,
+    physics: PhysicsConfig = PhysicsConfig(),
+) -> SensedScene:
+    """Ray casts ``scene`` from the sensor's views and returns the processed composite cloud.
+
+    ``seed`` drives the depth noise and the camera-pose noise. Raises
+    :class:`pydesc.GeometryError` if nothing of the objects is visible after table removal.
+    """
+    sensor = config.sensor
+    true_poses = camera_poses(sensor)
+    views = render_depth(scene.meshes(), scene.poses, sensor, seed=seed, camera_poses_override=true_poses)
+    if config.include_table:
+        views = _with_table(views, physics.table_half_extent_m, seed, sensor.depth_noise_std_m)
+    object_index = views.mesh_index.astype(np.int64)
+    object_index[views.mesh_index >= len(scene.models)] = -1
+
+    reports: list[RegistrationReport] = []
+    if config.has_pose_noise:
+        rng = np.random.default_rng([seed, 0x5E45])
+        believed = _noisy_poses(true_poses, config, rng)
+        points = views.points.astype(np.float64)
+        # Each view's points re-expressed through the pose the system believes the camera had.
+        for v in range(len(true_poses)):
+            sel = views.view_index == v
+            T = believed[v] @ np.linalg.inv(true_poses[v])
+            points[sel] = points[sel] @ T[:3, :3].T + T[:3, 3]
+        if config.register_views:
+            target = np.asarray(sensor.target, dtype=np.float64)
+            radius = config.registration.roi_radius_m
+            truth = views.points.astype(np.float64)
+            reference = points[(views.view_index == 0) & _roi(points, target, radius)]
+            for v in range(1, len(true_poses)):
+                sel = views.view_index == v
+                on_objects = sel & (object_index >= 0)
+                rot0, trans0 = _relative_error(believed[v], true_poses[v])
+                err0 = _rms(points[on_objects], truth[on_objects])
+                started = time.perf_counter()
+                source = points[sel & _roi(points, target, radius)]
+                correction = register_points(source, reference, config.registration)
+                seconds = time.perf_counter() - started
+                points[sel] = points[sel] @ correction[:3, :3].T + correction[:3, 3]
+                believed[v] = correction @ believed[v]
+                rot1, trans1 = _relative_error(believed[v], true_poses[v])
+                err1 = _rms(points[on_objects], truth[on_objects])
+                reports.append(RegistrationReport(v, rot0, trans0, rot1, trans1, err0, err1, seconds))
+        views = replace(views, points=points.astype(np.float32), camera_poses=believed)
+    cloud = process_cloud(views, config.cloud)
+    return SensedScene(views, cloud, true_poses, tuple(reports), object_index)
