@@ -45,3 +45,54 @@ def test_pictures_reports_a_broken_file(tmp_path, capsys):
 def test_unknown_command_exits_with_usage():
     with pytest.raises(SystemExit):
         main(["fly"])
+
+
+def test_scene_command_writes_pictures_and_records(tmp_path, monkeypatch):
+    monkeypatch.setenv("PYDESC_CACHE_DIR", str(tmp_path / "cache"))
+    out = tmp_path / "scene"
+    args = ["scene", "--kind", "clutter", "--category", "bottle", "--object-seeds", "0:3", "--out", str(out)]
+    assert main(args + ["--pose-noise-deg", "2", "--pose-noise-m", "0.005"]) == 0
+    records = json.loads((out / "scenes.json").read_text())
+    assert len(records) == 1 and len(records[0]["objects"]) == 7
+    assert records[0]["complete"] and records[0]["cloud_voxels"] > 1000
+    assert "registration" in records[0]
+    assert (out / "clutter-bottle-0.png").stat().st_size > 10_000
+
+
+def test_scene_command_on_imported_meshes(tmp_path):
+    from pydesc.objects.imported import smoke_set_folder
+
+    out = tmp_path / "iso"
+    args = [
+        "scene",
+        "--objects",
+        str(smoke_set_folder()),
+        "--category",
+        "mug",
+        "--count",
+        "2",
+        "--out",
+        str(out),
+    ]
+    assert main(args) == 0
+    records = json.loads((out / "scenes.json").read_text())
+    assert [r["seed"] for r in records] == [0, 1]
+    assert all(r["objects"][0].startswith("imported/") for r in records)
+
+
+def test_objects_command_lists_and_draws(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("PYDESC_CACHE_DIR", str(tmp_path / "cache"))
+    assert main(["objects", "--category", "mug", "--object-seeds", "5:3", "--out", str(tmp_path)]) == 0
+    rows = json.loads((tmp_path / "objects.json").read_text())
+    assert [r["id"] for r in rows] == ["mug-seed-5", "mug-seed-6", "mug-seed-7"]
+    assert (tmp_path / "objects.png").stat().st_size > 10_000
+    assert "3 objects" in capsys.readouterr().out
+
+
+def test_scene_command_reports_bad_input(tmp_path, capsys):
+    assert main(["scene", "--category", "teapot", "--out", str(tmp_path)]) == 2
+    assert "teapot" in capsys.readouterr().err
+    assert main(["scene", "--objects", str(tmp_path / "nowhere"), "--out", str(tmp_path)]) == 2
+    assert "nowhere" in capsys.readouterr().err
+    assert main(["scene", "--object-seeds", "x:y", "--out", str(tmp_path)]) == 2
+    assert main(["scene", "--count", "0", "--out", str(tmp_path)]) == 2

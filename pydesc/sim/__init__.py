@@ -1,1 +1,45 @@
-"""Simulation: SAPIEN physics scenes (isolation, clutter) and two-view sensing by ray casting."""
+"""Simulation: SAPIEN physics scenes (isolation, clutter) and two-view sensing by ray casting.
+
+```python
+from pydesc.objects.pools import load_pool
+from pydesc.sim import make_clutter_scene, sense_scene
+
+scene = make_clutter_scene(load_pool("mug", "train"), seed=0)   # 7 mugs dumped and settled
+sensed = sense_scene(scene)                                     # two paper views -> cloud
+```
+"""
+
+from pydesc.sim.physics import PhysicsConfig, PhysicsScene, SettleResult, SimulationError
+from pydesc.sim.scenes import (
+    RESTING_FACES,
+    SceneConfig,
+    SettledScene,
+    make_clutter_scene,
+    make_isolation_scene,
+)
+from pydesc.sim.sensing import (
+    RegistrationConfig,
+    RegistrationReport,
+    SensedScene,
+    SensingConfig,
+    register_points,
+    sense_scene,
+)
+
+__all__ = [
+    "RESTING_FACES",
+    "PhysicsConfig",
+    "PhysicsScene",
+    "RegistrationConfig",
+    "RegistrationReport",
+    "SceneConfig",
+    "SensedScene",
+    "SensingConfig",
+    "SettleResult",
+    "SettledScene",
+    "SimulationError",
+    "make_clutter_scene",
+    "make_isolation_scene",
+    "register_points",
+    "sense_scene",
+]

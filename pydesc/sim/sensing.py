@@ -10,9 +10,12 @@ it is, as an extrinsic calibration error would. With pose noise, each other view
 registered onto view 0's by kiss-icp, coarse to fine, and the residual pose error is reported.
 
 Registration works in clutter (measured on 7 scenes at 3° and 1 cm of noise: object points
-15–39 mm off before, 2.7–5.6 mm after, median 3.8 mm, in ~0.5 s) but is unreliable for one isolated object: the two views see opposite sides of a
-nearly symmetric solid and overlap only on its top and the table, and point-to-point ICP then
-pulls the two half-shells together (the error often grows). See BENCHMARKS.md.
+15–39 mm off before, 2.7–5.6 mm after, median 3.8 mm, in ~0.5 s). It leaves a few millimetres
+even when started at the truth: thin walls are seen from outside by one view and from inside by
+the other, and point-to-point matching (kiss-icp has no normals) pulls the two surfaces together.
+It is unreliable for one isolated object: the views see opposite sides of a nearly symmetric solid
+and overlap only on its top and the table, and ICP then pulls the two half-shells together (the
+error often grows). See BENCHMARKS.md.
 """
 
 from __future__ import annotations
@@ -35,7 +38,14 @@ from pydesc.geometry import (
 from pydesc.sim.physics import PhysicsConfig
 from pydesc.sim.scenes import SettledScene
 
-__all__ = ["RegistrationConfig", "RegistrationReport", "SensedScene", "SensingConfig", "sense_scene"]
+__all__ = [
+    "RegistrationConfig",
+    "RegistrationReport",
+    "SensedScene",
+    "SensingConfig",
+    "register_points",
+    "sense_scene",
+]
 
 
 @dataclass(frozen=True)
