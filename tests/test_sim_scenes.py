@@ -189,3 +189,22 @@ def test_bad_scene_input_gives_clear_errors(mug_pool, bottle_pool):
     with pytest.raises(ValueError, match="clutter_count"):
         SceneConfig(clutter_count=0)
     assert issubclass(SimulationError, RuntimeError)
+
+
+def test_clutter_scene_is_identical_across_processes():
+    import subprocess
+    import sys
+
+    code = (
+        "import hashlib, warnings; warnings.simplefilter('ignore');"
+        "from pydesc.objects.generator import generate_bottle;"
+        "from pydesc.sim.scenes import make_clutter_scene;"
+        "s = make_clutter_scene([generate_bottle(k) for k in range(3)], seed=9);"
+        "print(hashlib.sha256(s.poses.tobytes()).hexdigest(), s.steps)"
+    )
+    runs = [
+        subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+        for _ in range(2)
+    ]
+    outputs = [r.stdout.strip().splitlines()[-1] for r in runs]
+    assert outputs[0] == outputs[1]
