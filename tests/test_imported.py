@@ -13,11 +13,10 @@ import trimesh
 from scipy.spatial import ConvexHull, Delaunay
 
 from pydesc.objects.categories import UnknownCategoryError, get_category
+from pydesc.objects.decomposition import _bounded_hull, _coacd_version
 from pydesc.objects.imported import (
     ImportResult,
     MetaFileError,
-    _bounded_hull,
-    _coacd_version,
     _read_meta,
     _resolve,
     decompose_convex,

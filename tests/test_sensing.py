@@ -10,8 +10,9 @@ import trimesh
 from pydesc.geometry import GeometryError, SensorConfig
 from pydesc.objects.generator import generate_bottle, generate_mug
 from pydesc.reference import _moller_trumbore
+from pydesc.sim.registration import register_points
 from pydesc.sim.scenes import make_clutter_scene, make_isolation_scene
-from pydesc.sim.sensing import SensingConfig, register_points, sense_scene
+from pydesc.sim.sensing import SensingConfig, sense_scene
 
 
 @pytest.fixture(scope="module")
@@ -106,8 +107,8 @@ def test_registration_recovers_the_second_view_in_clutter(clutter):
     sensed = sense_scene(clutter, noisy, seed=7)
     (report,) = sensed.registration
     assert report.point_error_before_m > 0.005
-    assert report.point_error_after_m < 0.5 * report.point_error_before_m
-    assert report.point_error_after_m < 0.006
+    assert report.point_error_after_m < 0.1 * report.point_error_before_m
+    assert report.point_error_after_m < 0.0015
     # Without registration the fused cloud keeps the full error.
     unregistered_config = SensingConfig(
         camera_rotation_noise_deg=4.0, camera_translation_noise_m=0.01, register_views=False
@@ -130,17 +131,22 @@ def test_register_points_recovers_a_known_motion(clutter):
     motion[:3, :3] = [[np.cos(angle), -np.sin(angle), 0], [np.sin(angle), np.cos(angle), 0], [0, 0, 1]]
     motion[:3, 3] = [0.01, -0.005, 0.004]
     moved = source_true @ motion[:3, :3].T + motion[:3, 3]
-    T = register_points(moved, target)
-    recovered = moved @ T[:3, :3].T + T[:3, 3]
-    # Started from the truth, ICP itself settles a few millimetres away: thin mug walls are seen from
-    # outside by one view and from inside by the other, and point-to-point matching pulls the two
-    # surfaces together (measured 2.6-5 mm). From the displaced start it must reach the same optimum.
-    T0 = register_points(source_true, target)
-    optimum = source_true @ T0[:3, :3].T + T0[:3, 3]
-    assert np.sqrt(np.mean(np.sum((recovered - optimum) ** 2, axis=1))) < 0.0015
-    rms = np.sqrt(np.mean(np.sum((recovered - source_true) ** 2, axis=1)))
-    before = np.sqrt(np.mean(np.sum((moved - source_true) ** 2, axis=1)))
-    assert rms < 0.006 and rms < 0.4 * before
+    eye0, eye1 = sensed.true_camera_poses[0, :3, 3], sensed.true_camera_poses[1, :3, 3]
+    moved_eye = motion[:3, :3] @ eye1 + motion[:3, 3]
+
+    def residual(T: np.ndarray) -> float:
+        recovered = moved @ T[:3, :3].T + T[:3, 3]
+        return float(np.sqrt(np.mean(np.sum((recovered - source_true) ** 2, axis=1))))
+
+    before = residual(np.eye(4))
+    # kiss-icp alone (no camera positions, so no normals): a few millimetres remain, because a thin
+    # wall seen from outside by one view and from inside by the other gets matched to itself.
+    point_to_point = residual(register_points(moved, target))
+    assert point_to_point < 0.006 and point_to_point < 0.4 * before
+    # With the normal-compatible point-to-plane refinement: sub-millimetre.
+    refined = residual(register_points(moved, target, source_eye=moved_eye, target_eye=eye0))
+    assert refined < 0.001
+    assert refined < point_to_point
 
 
 def test_bad_sensing_input(isolation):

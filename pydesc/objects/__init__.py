@@ -2,9 +2,13 @@
 
 * :mod:`pydesc.objects.model` — :class:`ObjectModel` (mesh, convex parts, mass properties);
 * :mod:`pydesc.objects.categories` — categories as data (height ranges, mass rules);
-* :mod:`pydesc.objects.generator` — seeded procedural bottles and mugs (trimesh + manifold3d);
+* :mod:`pydesc.objects.generator` — seeded procedural objects (entry point), built by
+  :mod:`~pydesc.objects.bottles` and :mod:`~pydesc.objects.mugs` on :mod:`~pydesc.objects.solids`
+  (manifold3d solids, exact convex parts, checks);
 * :mod:`pydesc.objects.pools` — the paper's train/test pools and any seed range, cached on disk;
-* :mod:`pydesc.objects.imported` — folders of OBJ/STL/PLY/GLB meshes, coacd decomposition;
+* :mod:`pydesc.objects.imported` — folders of OBJ/STL/PLY/GLB meshes with ``meta.json``, using
+  :mod:`~pydesc.objects.mesh_files` (reading, normalizing), :mod:`~pydesc.objects.repair`
+  (welding, hole capping, fusing) and :mod:`~pydesc.objects.decomposition` (coacd, cached);
 * :mod:`pydesc.objects.lathe` — tiny synthetic meshes for tests and geometry benchmarks.
 """
 

@@ -10,6 +10,7 @@ sensed = sense_scene(scene)                                     # two paper view
 """
 
 from pydesc.sim.physics import PhysicsConfig, PhysicsScene, SettleResult, SimulationError
+from pydesc.sim.registration import RegistrationConfig, register_points
 from pydesc.sim.scenes import (
     RESTING_FACES,
     SceneConfig,
@@ -17,14 +18,7 @@ from pydesc.sim.scenes import (
     make_clutter_scene,
     make_isolation_scene,
 )
-from pydesc.sim.sensing import (
-    RegistrationConfig,
-    RegistrationReport,
-    SensedScene,
-    SensingConfig,
-    register_points,
-    sense_scene,
-)
+from pydesc.sim.sensing import RegistrationReport, SensedScene, SensingConfig, sense_scene
 
 __all__ = [
     "RESTING_FACES",

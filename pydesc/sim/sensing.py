@@ -9,13 +9,9 @@ Optional depth noise (Gaussian along each ray) and camera-pose noise. View 0 def
 it is, as an extrinsic calibration error would. With pose noise, each other view's points are
 registered onto view 0's by kiss-icp, coarse to fine, and the residual pose error is reported.
 
-Registration works in clutter (measured on 7 scenes at 3° and 1 cm of noise: object points
-15–39 mm off before, 2.7–5.6 mm after, median 3.8 mm, in ~0.5 s). It leaves a few millimetres
-even when started at the truth: thin walls are seen from outside by one view and from inside by
-the other, and point-to-point matching (kiss-icp has no normals) pulls the two surfaces together.
-It is unreliable for one isolated object: the views see opposite sides of a nearly symmetric solid
-and overlap only on its top and the table, and ICP then pulls the two half-shells together (the
-error often grows). See BENCHMARKS.md.
+Registration (:mod:`pydesc.sim.registration`: kiss-icp coarse to fine, then our normal-compatible
+point-to-plane refinement) brings the object points of clutter scenes from 15–39 mm off to
+0.1–0.8 mm (3° and 1 cm of noise); isolated objects are harder (see that module and BENCHMARKS.md).
 """
 
 from __future__ import annotations
@@ -36,33 +32,10 @@ from pydesc.geometry import (
     render_depth,
 )
 from pydesc.sim.physics import PhysicsConfig
+from pydesc.sim.registration import RegistrationConfig, register_points
 from pydesc.sim.scenes import SettledScene
 
-__all__ = [
-    "RegistrationConfig",
-    "RegistrationReport",
-    "SensedScene",
-    "SensingConfig",
-    "register_points",
-    "sense_scene",
-]
-
-
-@dataclass(frozen=True)
-class RegistrationConfig:
-    """Coarse-to-fine point-to-point ICP (kiss-icp's voxel map and registration)."""
-
-    voxel_sizes_m: tuple[float, ...] = (0.02, 0.01, 0.005, 0.003)
-    """One ICP pass per voxel size, coarse to fine (a single pass stalled at 5–7° error)."""
-    max_correspondence_factor: float = 1.5
-    """Correspondences farther than this × the pass's voxel size are ignored."""
-    max_iterations: int = 30
-    """ICP iterations per pass."""
-    convergence: float = 1e-4
-    """Stop a pass when the update is smaller than this."""
-    roi_radius_m: float = 0.2
-    """Only points within this horizontal distance of the sensor target (and above 5 cm below the
-    table top) take part: far table points carry no information and swamp the objects."""
+__all__ = ["RegistrationReport", "SensedScene", "SensingConfig", "sense_scene"]
 
 
 @dataclass(frozen=True)
@@ -161,39 +134,6 @@ def _relative_error(T_est: NDArray[np.float64], T_true: NDArray[np.float64]) -> 
     """Rotation [deg] and translation [m] of ``T_est⁻¹ T_true`` (both world-from-camera)."""
     E = np.linalg.inv(T_est) @ T_true
     return _rotation_angle_deg(E[:3, :3]), float(np.linalg.norm(E[:3, 3]))
-
-
-def register_points(
-    source: NDArray[np.float64],
-    target: NDArray[np.float64],
-    config: RegistrationConfig = RegistrationConfig(),
-) -> NDArray[np.float64]:
-    """``(4, 4)`` transform that moves ``source`` points onto ``target`` points (coarse-to-fine ICP)."""
-    from kiss_icp.mapping import VoxelHashMap
-    from kiss_icp.registration import Registration
-    from kiss_icp.voxelization import voxel_down_sample
-
-    if len(source) < 3 or len(target) < 3:
-        raise ValueError(
-            f"registration needs at least 3 points per cloud, got {len(source)} and {len(target)}"
-        )
-    registration = Registration(config.max_iterations, config.convergence, max_num_threads=1)
-    T = np.eye(4)
-    src = np.ascontiguousarray(source, dtype=np.float64)
-    tgt = np.ascontiguousarray(target, dtype=np.float64)
-    extent = float(np.ptp(np.concatenate([src, tgt]), axis=0).max()) + 1.0
-    for voxel in config.voxel_sizes_m:
-        voxel_map = VoxelHashMap(voxel_size=voxel, max_distance=extent * 10, max_points_per_voxel=20)
-        voxel_map.add_points(tgt)
-        sparse = voxel_down_sample(src, voxel * 0.5)
-        T = registration.align_points_to_map(
-            points=sparse,
-            voxel_map=voxel_map,
-            initial_guess=T,
-            max_correspondance_distance=config.max_correspondence_factor * voxel,
-            kernel=voxel / 3.0,
-        )
-    return np.asarray(T, dtype=np.float64)
 
 
 def _with_table(views: DepthViews, half_extent_m: float, seed: int, noise_std_m: float) -> DepthViews:
@@ -302,7 +242,9 @@ def sense_scene(
                 err0 = _rms(points[on_objects], truth[on_objects])
                 started = time.perf_counter()
                 source = points[sel & _roi(points, target, radius)]
-                correction = register_points(source, reference, config.registration)
+                correction = register_points(
+                    source, reference, config.registration, believed[v, :3, 3], believed[0, :3, 3]
+                )
                 seconds = time.perf_counter() - started
                 points[sel] = points[sel] @ correction[:3, :3].T + correction[:3, 3]
                 believed[v] = correction @ believed[v]
