@@ -48,6 +48,7 @@ def render_depth(
     max_depth: float = 10.0,
     noise_std: float = 0.0,
     seed: int = 0,
+    table: tuple[float, float] | None = None,
 ) -> tuple[NDArray[np.float32], NDArray[np.float32], NDArray[np.uint8], NDArray[np.uint32]]: ...
 def crop_mask(
     points: NDArray[np.float32],

@@ -355,11 +355,16 @@ def render_depth(
     sensor: SensorConfig = SensorConfig(),
     seed: int = 0,
     camera_poses_override: ArrayLike | None = None,
+    table_half_extent_m: float | None = None,
+    table_z: float = 0.0,
 ) -> DepthViews:
     """Ray casts every view of ``sensor`` against the posed meshes.
 
     ``meshes``: sequence of ``(vertices (V,3), triangles (F,3))``; ``mesh_poses``: ``(K,4,4)``
     ``T_world_mesh`` (identity when omitted). Depth noise, if configured, is seeded by ``seed``.
+    ``table_half_extent_m``: when given, the table top ``|x|, |y| ≤ table_half_extent_m`` at
+    ``z = table_z`` (metres, world frame) is intersected in closed form, much cheaper than a table
+    mesh; its returns have ``mesh_index == len(meshes)``.
     """
     if len(meshes) == 0:
         raise GeometryError("invalid argument `meshes`: the scene needs at least one mesh")
@@ -391,6 +396,7 @@ def render_depth(
         sensor.max_depth_m,
         sensor.depth_noise_std_m,
         int(seed),
+        None if table_half_extent_m is None else (float(table_z), float(table_half_extent_m)),
     )
     return DepthViews(depth, points, view_index, mesh_index, cams, sensor.intrinsics)
 

@@ -243,6 +243,20 @@ def _moller_trumbore(origin: np.ndarray, dirs: np.ndarray, tris: np.ndarray, max
     return np.where(hit, t, np.inf)
 
 
+def _ground_plane_t(
+    origin: np.ndarray, dirs: np.ndarray, table: tuple[float, float], max_depth: float
+) -> np.ndarray:
+    """Ray parameter where each ray (origin (3,), dirs (W, 3)) meets the table square, ``inf`` if not."""
+    table_z, half_extent = float(table[0]), float(table[1])
+    dz = dirs[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (table_z - origin[2]) / dz
+        x = origin[0] + t * dirs[:, 0]
+        y = origin[1] + t * dirs[:, 1]
+    hit = (dz != 0.0) & (t > 0.0) & (t <= max_depth) & (np.abs(x) <= half_extent) & (np.abs(y) <= half_extent)
+    return np.where(hit, t, np.inf)
+
+
 def ray_cast_depth(
     meshes: Sequence[tuple[np.ndarray, np.ndarray]],
     mesh_poses: np.ndarray,
@@ -256,6 +270,7 @@ def ray_cast_depth(
     max_depth: float = 10.0,
     noise_std: float = 0.0,
     seed: int = 0,
+    table: tuple[float, float] | None = None,
 ) -> dict[str, np.ndarray]:
     """Render depth images of posed triangle meshes and the world point cloud of all hits.
 
@@ -267,6 +282,9 @@ def ray_cast_depth(
         max_depth: metres; farther hits are misses.
         noise_std: sigma (metres) of additive Gaussian depth noise (stream 3, Box–Muller).
         seed: noise seed.
+        table: ``(table_z, half_extent)`` adds the ground plane: the square ``|x|, |y| <=
+            half_extent`` of the plane ``z = table_z`` (world, metres); its hits get mesh index
+            ``len(meshes)``.
     Returns:
         dict with ``depth`` (V, H, W) float32 metres (0 = miss), ``points`` (P, 3) float64 world
         hit points, ``view_index`` (P,) int64, ``mesh_index`` (P,) int64.  Points are emitted
@@ -280,12 +298,16 @@ def ray_cast_depth(
     with depth_n <= 0 becomes a miss (depth_n > max_depth is kept), the world point is
     ``eye + depth_n * R d_cam`` and ``depth`` stores float32(depth_n).  noise_std == 0 skips
     noise entirely.
+    Ground plane: ``t = (table_z - eye_z) / d_z`` for ``d_z != 0``, a hit iff ``0 < t <= max_depth``
+    and ``|eye_x + t d_x|, |eye_y + t d_y| <= half_extent``; it is one more surface in the
+    minimum over t, after every triangle, so a mesh wins an exact tie.
     """
     camera_poses = _f64(camera_poses).reshape(-1, 4, 4)
     width, height = int(width), int(height)
     fx, fy, cx, cy = float(fx), float(fy), float(cx), float(cy)
     max_depth = float(max_depth)
     tris, tri_mesh = _world_triangles(meshes, mesh_poses)
+    surface_mesh = np.append(tri_mesh, len(meshes))  # the plane's column, if any, comes last
     V = len(camera_poses)
     depth = np.zeros((V, height, width), dtype=np.float32)
     pts, views, mesh_ids = [], [], []
@@ -298,9 +320,11 @@ def ray_cast_depth(
                 [(us + 0.5 - cx) / fx, np.full(width, (v + 0.5 - cy) / fy), np.ones(width)], axis=1
             )  # (W,3)
             dirs = d_cam @ R.T  # R d_cam per row
-            if len(tris) == 0:
+            if len(tris) == 0 and table is None:
                 continue
             tt = _moller_trumbore(eye, dirs, tris, max_depth)  # (W,F)
+            if table is not None:
+                tt = np.concatenate([tt, _ground_plane_t(eye, dirs, table, max_depth)[:, None]], axis=1)
             best = np.argmin(tt, axis=1)  # first minimum = lowest index
             t = tt[np.arange(width), best]
             hit = np.isfinite(t)
@@ -318,7 +342,7 @@ def ray_cast_depth(
             depth[view, v, cols] = d[cols].astype(np.float32)
             pts.append(eye[None, :] + d[cols, None] * dirs[cols])
             views.append(np.full(len(cols), view, dtype=np.int64))
-            mesh_ids.append(tri_mesh[best[cols]])
+            mesh_ids.append(surface_mesh[best[cols]])
     if pts:
         points = np.concatenate(pts, axis=0)
         view_index = np.concatenate(views)

@@ -8,6 +8,7 @@ import pytest
 from pydesc import _core
 from pydesc import geometry as g
 from pydesc import reference as ref
+from pydesc.objects.lathe import table_mesh
 
 
 @pytest.fixture(scope="module", params=["bottle", "mug"])
@@ -28,6 +29,51 @@ def test_ray_cast_matches_reference(bottle_scene):
     # parry casts in float32: agreement to a few micrometres.
     assert np.abs(r["depth"][both] - small.depth[both]).max() < 1e-5
     assert np.array_equal(r["mesh_index"], small.mesh_index)
+
+
+def test_ground_plane_matches_reference(bottle_scene):
+    meshes, _, _ = bottle_scene
+    bottle = meshes[:1]
+    # A small table, so that its edges are in view; with noise, which table returns get too.
+    sensor = g.SensorConfig(
+        intrinsics=g.CameraIntrinsics(48, 48, 82.5, 82.5, 24.0, 24.0), depth_noise_std_m=0.001
+    )
+    got = g.render_depth(bottle, sensor=sensor, seed=3, table_half_extent_m=0.15)
+    want = ref.ray_cast_depth(
+        bottle,
+        np.eye(4)[None],
+        got.camera_poses,
+        *sensor.intrinsics.as_tuple(),
+        noise_std=0.001,
+        seed=3,
+        table=(0.0, 0.15),
+    )
+    assert np.array_equal(want["depth"] > 0, got.depth > 0)
+    assert (got.depth == 0).any()
+    assert np.array_equal(want["mesh_index"], got.mesh_index)
+    assert set(np.unique(got.mesh_index)) == {0, 1}  # the plane is mesh len(meshes)
+    assert np.abs(want["depth"] - got.depth).max() < 1e-5
+    # The plane is intersected in float64 on both sides: its returns agree to float32 rounding.
+    on_plane = got.mesh_index == 1
+    assert np.abs(want["points"][on_plane] - got.points[on_plane]).max() < 1e-6
+
+
+def test_ground_plane_equals_a_table_mesh(bottle_scene):
+    meshes, _, _ = bottle_scene
+    half = 0.3
+    # Wide views from above the table square: its edges are in view, and the slab's side faces
+    # are never the first hit (a ray reaching them from an eye above the square crosses the top).
+    sensor = g.SensorConfig(
+        intrinsics=g.CameraIntrinsics(64, 64, 40.0, 40.0, 32.0, 32.0), distance_m=0.8, elevation_deg=70.0
+    )
+    plane = g.render_depth(meshes[:1], sensor=sensor, table_half_extent_m=half)
+    slab = g.render_depth([meshes[0], table_mesh(2 * half, 0.05)], sensor=sensor)
+    assert np.abs(plane.camera_positions[:, :2]).max() < half
+    assert (plane.depth == 0).any() and (plane.mesh_index == 1).any()
+    assert np.array_equal(plane.depth > 0, slab.depth > 0)
+    assert np.array_equal(plane.mesh_index, slab.mesh_index)  # table mesh 1 <-> plane id 1
+    assert np.abs(plane.depth - slab.depth).max() < 1e-6
+    assert np.abs(plane.points - slab.points).max() < 1e-6
 
 
 def test_voxelize_matches_reference(scene):

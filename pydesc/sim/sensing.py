@@ -136,62 +136,6 @@ def _relative_error(T_est: NDArray[np.float64], T_true: NDArray[np.float64]) -> 
     return _rotation_angle_deg(E[:3, :3]), float(np.linalg.norm(E[:3, 3]))
 
 
-def _with_table(views: DepthViews, half_extent_m: float, seed: int, noise_std_m: float) -> DepthViews:
-    """Adds the table top (the square ``|x|, |y| <= half_extent_m`` of z = 0) to ray-cast views.
-
-    Objects rest on the table, so along any ray from a camera above it every object surface comes
-    before the table plane: the table never occludes an object, and only pixels without a return
-    can see it. Intersecting those rays with the plane in closed form is exact and costs a fraction
-    of casting them against a table mesh in the BVH (measured: ~2× faster sensing). Table returns
-    get mesh index ``u32::MAX - 1`` here, mapped to −1 by the caller.
-    """
-    k = views.intrinsics
-    n_views = views.depth.shape[0]
-    u = (np.arange(k.width) + 0.5 - k.cx) / k.fx
-    v = (np.arange(k.height) + 0.5 - k.cy) / k.fy
-    rays = np.stack(np.broadcast_arrays(u[None, :], v[:, None], np.ones((k.height, k.width))), axis=-1)
-    depth = views.depth.copy()
-    rng = np.random.default_rng([seed, 0x7AB1E])
-    for view in range(n_views):
-        T = views.camera_poses[view]
-        eye = T[:3, 3]
-        dirs_z = rays @ T[2, :3]  # world z-component of each pixel ray (optical-axis depth 1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = -eye[2] / dirs_z  # depth along the optical axis where the ray meets z = 0
-        hit_xy = eye[:2] + t[..., None] * (rays @ T[:2, :3].T)
-        on_table = (views.depth[view] == 0) & (dirs_z < 0) & np.all(np.abs(hit_xy) <= half_extent_m, axis=-1)
-        if noise_std_m > 0:
-            t = t + rng.normal(0.0, noise_std_m, size=t.shape)
-            on_table &= t > 0
-        depth[view][on_table] = t[on_table]
-    # Points, view and mesh indices rebuilt from the depth images, view by view, row-major.
-    points, view_index, mesh_index = [], [], []
-    object_pixels = views.depth > 0
-    order = np.flatnonzero(object_pixels.reshape(n_views, -1).ravel())  # where the caster's points sit
-    lookup = np.full(object_pixels.size, -1, dtype=np.int64)
-    lookup[order] = np.arange(len(order))
-    for view in range(n_views):
-        T = views.camera_poses[view]
-        hit = depth[view] > 0
-        p = (rays[hit] * depth[view][hit][:, None]) @ T[:3, :3].T + T[:3, 3]
-        flat = np.flatnonzero(hit.ravel()) + view * k.width * k.height
-        from_caster = lookup[flat]
-        mine = from_caster >= 0
-        p[mine] = views.points[from_caster[mine]]  # keep the caster's own object points bit for bit
-        points.append(p.astype(np.float32))
-        view_index.append(np.full(len(p), view, dtype=np.uint8))
-        m = np.full(len(p), np.iinfo(np.uint32).max - 1, dtype=np.uint32)
-        m[mine] = views.mesh_index[from_caster[mine]]
-        mesh_index.append(m)
-    return replace(
-        views,
-        depth=depth.astype(np.float32),
-        points=np.concatenate(points),
-        view_index=np.concatenate(view_index),
-        mesh_index=np.concatenate(mesh_index),
-    )
-
-
 def _roi(points: NDArray[np.float64], target: NDArray[np.float64], radius: float) -> NDArray[np.bool_]:
     near = np.linalg.norm(points[:, :2] - target[:2], axis=1) < radius
     return near & (points[:, 2] > target[2] - 0.05)
@@ -214,9 +158,16 @@ def sense_scene(
     """
     sensor = config.sensor
     true_poses = camera_poses(sensor)
-    views = render_depth(scene.meshes(), scene.poses, sensor, seed=seed, camera_poses_override=true_poses)
-    if config.include_table:
-        views = _with_table(views, physics.table_half_extent_m, seed, sensor.depth_noise_std_m)
+    # The table top as a closed-form plane in the caster: exact, and cheaper than a table mesh.
+    table = physics.table_half_extent_m if config.include_table else None
+    views = render_depth(
+        scene.meshes(),
+        scene.poses,
+        sensor,
+        seed=seed,
+        camera_poses_override=true_poses,
+        table_half_extent_m=table,
+    )
     object_index = views.mesh_index.astype(np.int64)
     object_index[views.mesh_index >= len(scene.models)] = -1
 

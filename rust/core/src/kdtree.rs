@@ -6,6 +6,10 @@
 
 const LEAF_SIZE: usize = 16;
 
+/// Depth of the fixed traversal stacks: a median-split tree over < 2^40 points is < 40 levels
+/// deep, and a depth-first traversal holds at most two entries per level.
+const STACK: usize = 128;
+
 #[derive(Debug, Clone)]
 struct Node {
     /// Range of `order` covered by this node.
@@ -23,6 +27,8 @@ struct Node {
 pub struct KdTree {
     points: Vec<[f64; 3]>,
     order: Vec<usize>,
+    /// `points` permuted into `order`, so that a leaf's points are contiguous in memory.
+    sorted: Vec<[f64; 3]>,
     nodes: Vec<Node>,
 }
 
@@ -42,12 +48,14 @@ impl KdTree {
         let mut tree = KdTree {
             points,
             order,
+            sorted: Vec::new(),
             nodes: Vec::new(),
         };
         if !tree.points.is_empty() {
             let n = tree.points.len();
             tree.build(0, n);
         }
+        tree.sorted = tree.order.iter().map(|&i| tree.points[i]).collect();
         tree
     }
 
@@ -74,6 +82,12 @@ impl KdTree {
     /// The point with index `i`.
     pub fn point(&self, i: usize) -> &[f64; 3] {
         &self.points[i]
+    }
+
+    /// Point indices in tree order (leaf by leaf): consecutive entries are spatially close, which
+    /// makes it a good order for querying every point of the tree in turn.
+    pub fn tree_order(&self) -> &[usize] {
+        &self.order
     }
 
     fn build(&mut self, start: usize, end: usize) -> usize {
@@ -112,17 +126,12 @@ impl KdTree {
         id
     }
 
+    /// Squared distance from `q` to the node's box (0 inside); branch-free per axis.
     #[inline]
     fn box_dist2(node: &Node, q: &[f64; 3]) -> f64 {
         let mut s = 0.0;
         for ((&c, &lo), &hi) in q.iter().zip(&node.lo).zip(&node.hi) {
-            let v = if c < lo {
-                lo - c
-            } else if c > hi {
-                c - hi
-            } else {
-                0.0
-            };
+            let v = (lo - c).max(c - hi).max(0.0);
             s += v * v;
         }
         s
@@ -152,24 +161,7 @@ impl KdTree {
         if self.nodes.is_empty() {
             return;
         }
-        let r2 = r * r;
-        let mut stack = vec![0usize];
-        while let Some(id) = stack.pop() {
-            let node = &self.nodes[id];
-            if Self::box_dist2(node, q) > r2 {
-                continue;
-            }
-            if node.left == usize::MAX {
-                for &i in &self.order[node.start..node.end] {
-                    if dist2(&self.points[i], q) <= r2 {
-                        out.push(i);
-                    }
-                }
-            } else {
-                stack.push(node.left);
-                stack.push(node.right);
-            }
-        }
+        self.for_each_within_radius(q, r, |i, _| out.push(i));
     }
 
     /// Calls `f(index, point)` for every point with squared distance `≤ r²` from `q`, in the
@@ -185,8 +177,7 @@ impl KdTree {
             return;
         }
         let r2 = r * r;
-        // A balanced tree over < 2^40 points is < 64 levels deep: a fixed stack suffices.
-        let mut stack = [0usize; 128];
+        let mut stack = [0usize; STACK];
         let mut top = 1;
         while top > 0 {
             top -= 1;
@@ -195,8 +186,8 @@ impl KdTree {
                 continue;
             }
             if node.left == usize::MAX {
-                for &i in &self.order[node.start..node.end] {
-                    let p = &self.points[i];
+                let range = node.start..node.end;
+                for (&i, p) in self.order[range.clone()].iter().zip(&self.sorted[range]) {
                     if dist2(p, q) <= r2 {
                         f(i, p);
                     }
@@ -239,7 +230,7 @@ impl KdTree {
         } else {
             inner_r * inner_r
         };
-        let mut stack = [0usize; 128];
+        let mut stack = [0usize; STACK];
         let mut top = 1;
         while top > 0 {
             top -= 1;
@@ -248,8 +239,7 @@ impl KdTree {
                 continue;
             }
             if node.left == usize::MAX {
-                for &i in &self.order[node.start..node.end] {
-                    let p = &self.points[i];
+                for p in &self.sorted[node.start..node.end] {
                     if dist2(p, q) <= r2 && dist2(p, inner) > inner_r2 && pred(p) {
                         return true;
                     }
@@ -268,24 +258,8 @@ impl KdTree {
         if self.nodes.is_empty() {
             return 0;
         }
-        let r2 = r * r;
         let mut count = 0;
-        let mut stack = vec![0usize];
-        while let Some(id) = stack.pop() {
-            let node = &self.nodes[id];
-            if Self::box_dist2(node, q) > r2 {
-                continue;
-            }
-            if node.left == usize::MAX {
-                count += self.order[node.start..node.end]
-                    .iter()
-                    .filter(|&&i| dist2(&self.points[i], q) <= r2)
-                    .count();
-            } else {
-                stack.push(node.left);
-                stack.push(node.right);
-            }
-        }
+        self.for_each_within_radius(q, r, |_, _| count += 1);
         count
     }
 
@@ -296,43 +270,137 @@ impl KdTree {
         if self.nodes.is_empty() || k == 0 {
             return;
         }
-        // `out` is kept sorted; k is small (≈ 30), so insertion beats a heap here.
-        let mut stack = vec![0usize];
-        while let Some(id) = stack.pop() {
-            let node = &self.nodes[id];
-            let bound = Self::box_dist2(node, q);
+        // `out` is kept sorted by (distance, index); k is small (≈ 30), so insertion into a short
+        // array beats a heap. Stack entries carry their box distance, computed once.
+        let mut stack = [(0.0f64, 0usize); STACK];
+        let mut top = 1;
+        while top > 0 {
+            top -= 1;
+            let (bound, id) = stack[top];
             if out.len() == k && bound > out[k - 1].0 {
                 continue;
             }
+            let node = &self.nodes[id];
             if node.left == usize::MAX {
-                for &i in &self.order[node.start..node.end] {
-                    let cand = (dist2(&self.points[i], q), i);
+                let range = node.start..node.end;
+                for (&i, p) in self.order[range.clone()].iter().zip(&self.sorted[range]) {
+                    let d = dist2(p, q);
                     if out.len() == k {
                         let worst = out[k - 1];
-                        if cand.0 > worst.0 || (cand.0 == worst.0 && cand.1 > worst.1) {
+                        if d > worst.0 || (d == worst.0 && i > worst.1) {
                             continue;
                         }
-                    }
-                    let pos =
-                        out.partition_point(|e| e.0 < cand.0 || (e.0 == cand.0 && e.1 < cand.1));
-                    out.insert(pos, cand);
-                    if out.len() > k {
                         out.pop();
                     }
+                    // Shift larger entries up from the end: new neighbours mostly land near it.
+                    let mut pos = out.len();
+                    while pos > 0 {
+                        let e = out[pos - 1];
+                        if e.0 < d || (e.0 == d && e.1 < i) {
+                            break;
+                        }
+                        pos -= 1;
+                    }
+                    out.insert(pos, (d, i));
                 }
             } else {
                 // Visit the nearer child first so the bound tightens early.
                 let (a, b) = (node.left, node.right);
                 let da = Self::box_dist2(&self.nodes[a], q);
                 let db = Self::box_dist2(&self.nodes[b], q);
-                if da <= db {
-                    stack.push(b);
-                    stack.push(a);
+                let (near, far) = if da <= db {
+                    ((da, a), (db, b))
                 } else {
-                    stack.push(a);
-                    stack.push(b);
-                }
+                    ((db, b), (da, a))
+                };
+                stack[top] = far;
+                stack[top + 1] = near;
+                top += 2;
             }
+        }
+    }
+
+    /// The same neighbours as [`KdTree::nearest`] (the `k` smallest `(squared distance, index)`),
+    /// but in the tree's traversal order and found with the help of `bound2`: a squared distance
+    /// that at least `k` points lie within, e.g. the largest `dist2(point(j), q)` over any `k`
+    /// points j. Only points within `bound2` are collected and the `k` best are selected once,
+    /// which is several times cheaper than keeping a sorted list while searching. The order of the
+    /// result depends on `q` only, not on `bound2`: pruning removes subtrees without reordering
+    /// the others. A `bound2` that is too small is detected and costs one [`KdTree::nearest`].
+    pub fn nearest_bounded(
+        &self,
+        q: &[f64; 3],
+        k: usize,
+        bound2: f64,
+        out: &mut Vec<(f64, usize)>,
+        scratch: &mut Vec<u64>,
+    ) {
+        out.clear();
+        if self.nodes.is_empty() || k == 0 {
+            return;
+        }
+        let k = k.min(self.points.len());
+        // The branches of this search are unpredictable, so its hot parts are branch-free.
+        let mut stack = [0usize; STACK];
+        let mut top = 1;
+        while top > 0 {
+            top -= 1;
+            let node = &self.nodes[stack[top]];
+            if node.left == usize::MAX {
+                let range = node.start..node.end;
+                let mut leaf = [(0.0f64, 0usize); LEAF_SIZE];
+                let mut n = 0;
+                for (&i, p) in self.order[range.clone()].iter().zip(&self.sorted[range]) {
+                    let d = dist2(p, q);
+                    leaf[n] = (d, i);
+                    n += (d <= bound2) as usize;
+                }
+                out.extend_from_slice(&leaf[..n]);
+            } else {
+                // Push only children that may hold points within the bound, the nearer on top.
+                let (a, b) = (node.left, node.right);
+                let da = Self::box_dist2(&self.nodes[a], q);
+                let db = Self::box_dist2(&self.nodes[b], q);
+                let ((near, dn), (far, df)) = if da <= db {
+                    ((a, da), (b, db))
+                } else {
+                    ((b, db), (a, da))
+                };
+                stack[top] = far;
+                top += (df <= bound2) as usize;
+                stack[top] = near;
+                top += (dn <= bound2) as usize;
+            }
+        }
+        if out.len() < k {
+            // The bound was not one: the exact sorted search gives a valid one.
+            let mut sorted = Vec::with_capacity(k);
+            self.nearest(q, k, &mut sorted);
+            return self.nearest_bounded(q, k, sorted[k - 1].0, out, scratch);
+        }
+        if out.len() > k {
+            // Distances are >= 0, so their bit patterns order like the values.
+            scratch.clear();
+            scratch.extend(out.iter().map(|e| e.0.to_bits()));
+            let kth = f64::from_bits(*scratch.select_nth_unstable(k - 1).1);
+            let below = out.iter().filter(|e| e.0 < kth).count();
+            let tied = out.iter().filter(|e| e.0 == kth).count();
+            // Keep d < kth, and of the points at exactly kth the lowest indices.
+            let last_tied = if below + tied == k {
+                usize::MAX
+            } else {
+                let mut at_kth: Vec<usize> =
+                    out.iter().filter(|e| e.0 == kth).map(|e| e.1).collect();
+                at_kth.sort_unstable();
+                at_kth[k - below - 1]
+            };
+            let mut kept = 0;
+            for r in 0..out.len() {
+                let e = out[r];
+                out[kept] = e;
+                kept += (e.0 < kth || (e.0 == kth && e.1 <= last_tied)) as usize;
+            }
+            out.truncate(kept);
         }
     }
 }
@@ -367,7 +435,24 @@ mod tests {
             let tree = KdTree::new(pts.clone());
             let mut got = Vec::new();
             tree.nearest(&q, k, &mut got);
-            prop_assert_eq!(got, brute_knn(&pts, &q, k));
+            let want = brute_knn(&pts, &q, k);
+            prop_assert_eq!(&got, &want);
+            // Bounded search: the same neighbours, for a valid bound (any k points), a loose one,
+            // and one too small (which must fall back).
+            let mut scratch = Vec::new();
+            let mut bounded = Vec::new();
+            let kk = k.min(pts.len());
+            let some_k = pts.iter().take(kk).map(|p| dist2(p, &q)).fold(0.0f64, f64::max);
+            for bound2 in [some_k, want[kk - 1].0, f64::INFINITY, 0.5 * want[kk - 1].0] {
+                tree.nearest_bounded(&q, k, bound2, &mut bounded, &mut scratch);
+                let order_free = bounded.clone();
+                bounded.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                prop_assert_eq!(&bounded, &want);
+                // The traversal order does not depend on the bound.
+                let mut again = Vec::new();
+                tree.nearest_bounded(&q, k, want[kk - 1].0, &mut again, &mut scratch);
+                prop_assert_eq!(&order_free, &again);
+            }
             let mut idx = Vec::new();
             tree.within_radius(&q, r, &mut idx);
             let want: Vec<usize> = (0..pts.len()).filter(|&i| dist2(&pts[i], &q) <= r * r).collect();

@@ -12,6 +12,7 @@ pub mod camera;
 pub mod candidates;
 pub mod cloud;
 pub mod descriptor;
+pub mod eigen;
 pub mod error;
 pub mod frames;
 pub mod kdtree;

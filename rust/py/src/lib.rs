@@ -195,8 +195,10 @@ type DepthOut<'py> = (
 );
 
 /// Ray casts depth images of posed meshes. Returns `(depth (V,H,W), points (P,3), view_index (P,), mesh_index (P,))`.
+/// `table = (table_z, half_extent)` adds the table top `|x|, |y| ≤ half_extent` at `z = table_z`
+/// as a closed-form ground plane whose returns have mesh index `len(vertices)`.
 #[pyfunction]
-#[pyo3(signature = (vertices, triangles, mesh_poses, camera_poses, intrinsics, max_depth=10.0, noise_std=0.0, seed=0))]
+#[pyo3(signature = (vertices, triangles, mesh_poses, camera_poses, intrinsics, max_depth=10.0, noise_std=0.0, seed=0, table=None))]
 #[allow(clippy::too_many_arguments)]
 fn render_depth<'py>(
     py: Python<'py>,
@@ -208,6 +210,7 @@ fn render_depth<'py>(
     max_depth: f64,
     noise_std: f64,
     seed: u64,
+    table: Option<(f64, f64)>,
 ) -> PyResult<DepthOut<'py>> {
     if vertices.len() != triangles.len() {
         return Err(arg_err(
@@ -260,8 +263,11 @@ fn render_depth<'py>(
         .collect();
     let views = py
         .detach(|| {
-            raycast::Scene::new(&meshes)
-                .and_then(|s| s.render(&intr, &cams, max_depth, noise_std, seed))
+            let mut scene = raycast::Scene::new(&meshes)?;
+            if let Some((z_m, half_extent_m)) = table {
+                scene = scene.with_ground_plane(raycast::GroundPlane { z_m, half_extent_m })?;
+            }
+            scene.render(&intr, &cams, max_depth, noise_std, seed)
         })
         .map_err(to_py)?;
     let depth = Array3::from_shape_vec((cams.len(), intr.height, intr.width), views.depth)
