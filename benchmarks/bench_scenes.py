@@ -133,18 +133,21 @@ def main() -> None:
 
     # Ray casting against trimesh's NumPy caster, on the last isolation mug and clutter mug scenes.
     print()
-    print("| scene | two 128×128 views, pydesc Rust (ms) | trimesh NumPy caster (ms) | speed-up |")
+    print("| scene | two 128×128 views with table, pydesc Rust (ms) | trimesh NumPy caster (ms) | speed-up |")
     print("|---|---|---|---|")
     for r in rows:
-        if r["row"].endswith("mug"):
+        if r["row"] == "isolation mug":  # trimesh's caster takes ~30 s here; clutter would take minutes
             scene = r["scene"]
-            t_rust = min(_timed(render_depth, scene.meshes(), scene.poses)[0] for _ in range(3))
+            t_rust = min(
+                _timed(render_depth, scene.meshes(), scene.poses, table_half_extent_m=0.5)[0]
+                for _ in range(5)
+            )
             t_tm = _trimesh_views(scene)
             print(f"| {r['row']} | {t_rust * 1e3:.1f} | {t_tm * 1e3:.0f} | {t_tm / t_rust:.0f}× |")
 
     # Stages of sensing on a clutter scene.
     scene = rows[1]["scene"]
-    t_render, views = _timed(render_depth, scene.meshes(), scene.poses)
+    t_render, views = _timed(render_depth, scene.meshes(), scene.poses, table_half_extent_m=0.5)
     t_cloud, cloud = _timed(process_cloud, views)
     print()
     print(

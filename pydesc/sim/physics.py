@@ -11,6 +11,7 @@ Worker processes must be started with ``spawn``, not ``fork``: PhysX keeps globa
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -240,11 +241,18 @@ class PhysicsScene:
         for _ in range(int(steps)):
             self._scene.step()
 
-    def settle(self, max_time_s: float, ignore_below_z: float | None = None) -> SettleResult:
+    def settle(
+        self,
+        max_time_s: float,
+        ignore_below_z: float | None = None,
+        on_check: Callable[[PhysicsScene], bool] | None = None,
+    ) -> SettleResult:
         """Steps until every object is at rest (see :class:`PhysicsConfig`) or ``max_time_s`` passes.
 
         Objects whose origin is below ``ignore_below_z`` (fallen off the table, still falling) do
-        not hold the settle up; the caller deals with them.
+        not hold the settle up; the caller deals with them. ``on_check(scene)`` runs at every rest
+        check; it may move objects (e.g. re-drop one that rolled away) and returns True when it did,
+        which restarts the rest count.
         """
         c = self.config
         max_steps = max(1, int(round(max_time_s / c.timestep_s)))
@@ -262,6 +270,8 @@ class PhysicsScene:
                 heights = np.array([e.get_pose().p[2] for e in self._entities])
                 resting |= heights < ignore_below_z
             calm = calm + 1 if bool(resting.all()) else 0
+            if on_check is not None and on_check(self):
+                calm = 0
             if calm >= c.rest_checks:
                 return SettleResult(steps, steps * c.timestep_s, True)
         return SettleResult(steps, steps * c.timestep_s, False)

@@ -54,12 +54,13 @@ class SceneConfig:
     clutter_keep_radius_m: float = 0.3
     """An object whose centre ends farther than this from the table centre (or off the table) is
     dropped again near the centre."""
-    max_redrops: int = 5
-    """Rounds of re-dropping before the scene is reported as not fully on the table."""
+    max_redrops: int = 10
+    """Re-drops allowed per scene (each object that leaves the table area costs one) before the
+    scene is reported as not fully on the table."""
     isolation_settle_time_s: float = 3.0
     """Simulated-time cap for settling one object."""
     clutter_settle_time_s: float = 5.0
-    """Simulated-time cap for settling a clutter dump (per round)."""
+    """Simulated-time cap for settling a clutter dump."""
     initial_gap_m: float = 0.001
     """An isolated object starts this far above the table, so it never starts in contact."""
 
@@ -236,6 +237,11 @@ def _drop_pose(
     return _pose(rotation, translation), (lo + translation, hi + translation)
 
 
+def _world_box(model: ObjectModel, T: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    w = model.vertices @ T[:3, :3].T + T[:3, 3]
+    return w.min(axis=0), w.max(axis=0)
+
+
 def _off_table(poses: NDArray[np.float64], models: Sequence[ObjectModel], config: SceneConfig) -> list[int]:
     """Objects whose centre of mass is outside the keep radius or below the table top."""
     out = []
@@ -274,27 +280,28 @@ def make_clutter_scene(
         boxes.append(box)
         initial.append(pose)
         sim.add_object(model, pose)
-    result = sim.settle(config.clutter_settle_time_s, ignore_below_z=-0.05)
-    steps, at_rest, redrops = result.steps, result.at_rest, 0
-    for _ in range(config.max_redrops):
-        lost = _off_table(sim.poses(), models, config)
+    redrops = 0
+
+    def redrop_lost(scene: PhysicsScene) -> bool:
+        # Re-drop an object as soon as it leaves the table area, rather than after the rest of the
+        # pile has settled: one settle instead of a settle per round.
+        nonlocal redrops
+        if redrops >= config.max_redrops:
+            return False
+        poses = scene.poses()
+        lost = _off_table(poses, models, config)
         if not lost:
-            break
-        # Drop the lost objects again, closer to the centre, above the current pile.
-        poses = sim.poses()
-        boxes = []
-        for i, (T, m) in enumerate(zip(poses, models)):
-            if i not in lost:
-                w = m.vertices @ T[:3, :3].T + T[:3, 3]
-                boxes.append((w.min(axis=0), w.max(axis=0)))
-        for i in lost:
+            return False
+        boxes = [_world_box(models[i], poses[i]) for i in range(len(models)) if i not in lost]
+        for i in lost[: config.max_redrops - redrops]:
             pose, box = _drop_pose(models[i], rng, config, boxes, 0.5 * config.clutter_position_std_m)
             boxes.append(box)
-            sim.set_pose(i, pose)
+            scene.set_pose(i, pose)
             redrops += 1
-        result = sim.settle(config.clutter_settle_time_s, ignore_below_z=-0.05)
-        steps += result.steps
-        at_rest = result.at_rest
+        return True
+
+    result = sim.settle(config.clutter_settle_time_s, ignore_below_z=-0.05, on_check=redrop_lost)
+    steps, at_rest = result.steps, result.at_rest
     final = sim.poses()
     lost = _off_table(final, models, config)
     on_table = [i for i in range(len(models)) if i not in lost]
