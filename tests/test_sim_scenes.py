@@ -149,6 +149,25 @@ def test_clutter_dump_ends_at_rest_on_the_table(category, mug_pool, bottle_pool)
         assert moved.max() < 0.005
 
 
+def test_clutter_objects_do_not_interpenetrate(mug_pool):
+    import trimesh
+
+    scene = make_clutter_scene(mug_pool, seed=5)
+    meshes = [
+        trimesh.Trimesh(scene.world_vertices(i), m.faces, process=False) for i, m in enumerate(scene.models)
+    ]
+    rng = np.random.default_rng(0)
+    deepest = 0.0
+    for i, model in enumerate(scene.models):
+        points = scene.world_vertices(i)[rng.choice(len(model.vertices), 300, replace=False)]
+        for j, other in enumerate(meshes):
+            lo, hi = other.bounds
+            if i == j or not (np.all(points.max(axis=0) > lo) and np.all(points.min(axis=0) < hi)):
+                continue
+            deepest = max(deepest, float(trimesh.proximity.signed_distance(other, points).max()))
+    assert deepest < 0.0015, f"objects interpenetrate by {deepest * 1e3:.2f} mm"
+
+
 def test_clutter_objects_that_fall_off_are_dropped_again(mug_pool):
     # A wide drop spread throws objects off a small table; they must come back.
     config = SceneConfig(

@@ -55,12 +55,14 @@ class PhysicsConfig:
     """... at this many consecutive checks, one every ``rest_check_every`` steps."""
     rest_check_every: int = 8
     """Steps between two rest checks (a check costs a Python round trip per body)."""
-    solver_position_iterations: int = 8
-    """PhysX position iterations per step (more = stiffer stacks of thin-walled mugs)."""
-    contact_offset_m: float = 0.005
-    """Shapes closer than this generate contacts (PhysX's default is 1 cm). Each mug is ~30 thin
-    convex parts, so halving the offset cut a 7-mug settle 2.7× (measured); it stays above the
-    ~4 mm a dropped object falls in one step, so impacts are still caught before penetration."""
+    solver_position_iterations: int = 4
+    """PhysX position iterations per step (PhysX's default is 4; 8 made 7-mug dumps ~40 % slower
+    without measurably less interpenetration)."""
+    contact_offset_m: float = 0.004
+    """Shapes closer than this generate contacts (PhysX's default is 1 cm). Each mug is ~35 thin
+    convex parts, so a smaller offset means far fewer part pairs per step: 1 cm → 4 mm made a 7-mug
+    dump ~3× faster. Measured on 6 dumps: objects interpenetrate by < 0.4 mm and sink < 0.5 mm
+    into the table (tested: < 1.5 mm)."""
 
     def __post_init__(self) -> None:
         positive = (
