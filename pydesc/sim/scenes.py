@@ -59,8 +59,9 @@ class SceneConfig:
     scene is reported as not fully on the table."""
     isolation_settle_time_s: float = 3.0
     """Simulated-time cap for settling one object."""
-    clutter_settle_time_s: float = 5.0
-    """Simulated-time cap for settling a clutter dump."""
+    clutter_settle_time_s: float = 8.0
+    """Simulated-time cap for settling a clutter dump. A bottle rolling at 10 rad/s needs ~5.3 s
+    of damping 1.0 to drop under the rest threshold; at 5 s about 1 dump in 16 was cut off."""
     initial_gap_m: float = 0.001
     """An isolated object starts this far above the table, so it never starts in contact."""
 
