@@ -178,3 +178,24 @@ def test_closed_form_table_equals_casting_a_table_mesh(which, request):
     table_id = len(scene.models)
     expected = np.where(cast.mesh_index == table_id, -1, cast.mesh_index.astype(np.int64))
     assert np.array_equal(sensed.object_index, expected)
+
+
+def test_implausible_registration_is_discarded(clutter):
+    from pydesc.sim.registration import RegistrationConfig
+
+    # With no tolerance beyond 0.5° / 5 mm, the (correct, larger) correction counts as implausible.
+    strict = SensingConfig(
+        camera_rotation_noise_deg=4.0,
+        camera_translation_noise_m=0.01,
+        registration=RegistrationConfig(max_correction_sigmas=0.0),
+    )
+    (report,) = sense_scene(clutter, strict, seed=7).registration
+    assert not report.accepted
+    assert report.point_error_after_m == report.point_error_before_m
+    lenient = SensingConfig(
+        camera_rotation_noise_deg=4.0,
+        camera_translation_noise_m=0.01,
+        registration=RegistrationConfig(max_correction_sigmas=None),
+    )
+    (report,) = sense_scene(clutter, lenient, seed=7).registration
+    assert report.accepted and report.point_error_after_m < 0.0015

@@ -52,6 +52,10 @@ class RegistrationConfig:
     """Pairs whose normals disagree more than this are ignored (opposite sides of a thin wall)."""
     refine_iterations: int = 30
     """Gauss–Newton iterations of the refinement."""
+    max_correction_sigmas: float | None = 4.0
+    """In :func:`pydesc.sim.sensing.sense_scene`: a correction larger than this many standard
+    deviations of the configured pose noise (rotation, and motion of the scene centre; plus 0.5°
+    and 5 mm) is treated as a failed registration and discarded. None accepts every result."""
 
 
 def _rodrigues(w: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -80,6 +80,10 @@ class RegistrationReport:
     point_error_after_m: float
     """The same after registration: the error the fused cloud actually carries."""
     seconds: float
+    accepted: bool = True
+    """False when the correction was implausibly large for the configured pose noise (see
+    :attr:`pydesc.sim.registration.RegistrationConfig.max_correction_sigmas`) and was discarded:
+    the view keeps its believed pose."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -134,6 +138,29 @@ def _relative_error(T_est: NDArray[np.float64], T_true: NDArray[np.float64]) -> 
     """Rotation [deg] and translation [m] of ``T_est⁻¹ T_true`` (both world-from-camera)."""
     E = np.linalg.inv(T_est) @ T_true
     return _rotation_angle_deg(E[:3, :3]), float(np.linalg.norm(E[:3, 3]))
+
+
+def _plausible(
+    correction: NDArray[np.float64],
+    target: NDArray[np.float64],
+    eye: NDArray[np.float64],
+    config: SensingConfig,
+) -> bool:
+    """Whether a registration correction is within ``max_correction_sigmas`` of the pose-noise model.
+
+    A diverged ICP (typical for a lone symmetric object) moves the view by far more than the
+    calibration error it is meant to fix; such a correction is discarded rather than applied.
+    """
+    k = config.registration.max_correction_sigmas
+    if k is None:
+        return True
+    sigma_rot = np.radians(config.camera_rotation_noise_deg)
+    angle = np.arccos(np.clip(0.5 * (np.trace(correction[:3, :3]) - 1.0), -1.0, 1.0))
+    moved = float(np.linalg.norm(correction[:3, :3] @ target + correction[:3, 3] - target))
+    lever = float(np.linalg.norm(eye - target))
+    max_angle = k * sigma_rot + np.radians(0.5)
+    max_move = k * (np.sqrt(3.0) * config.camera_translation_noise_m + lever * sigma_rot) + 0.005
+    return bool(angle <= max_angle and moved <= max_move)
 
 
 def _roi(points: NDArray[np.float64], target: NDArray[np.float64], radius: float) -> NDArray[np.bool_]:
@@ -197,11 +224,15 @@ def sense_scene(
                     source, reference, config.registration, believed[v, :3, 3], believed[0, :3, 3]
                 )
                 seconds = time.perf_counter() - started
-                points[sel] = points[sel] @ correction[:3, :3].T + correction[:3, 3]
-                believed[v] = correction @ believed[v]
+                accepted = _plausible(correction, target, true_poses[v, :3, 3], config)
+                if accepted:
+                    points[sel] = points[sel] @ correction[:3, :3].T + correction[:3, 3]
+                    believed[v] = correction @ believed[v]
                 rot1, trans1 = _relative_error(believed[v], true_poses[v])
                 err1 = _rms(points[on_objects], truth[on_objects])
-                reports.append(RegistrationReport(v, rot0, trans0, rot1, trans1, err0, err1, seconds))
+                reports.append(
+                    RegistrationReport(v, rot0, trans0, rot1, trans1, err0, err1, seconds, accepted)
+                )
         views = replace(views, points=points.astype(np.float32), camera_poses=believed)
     cloud = process_cloud(views, config.cloud)
     return SensedScene(views, cloud, true_poses, tuple(reports), object_index)
