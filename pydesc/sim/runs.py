@@ -87,6 +87,7 @@ class SceneRecord:
                         round(r.point_error_after_m * 1e3, 2),
                     ],
                     "ms": round(r.seconds * 1e3, 1),
+                    "accepted": r.accepted,
                 }
                 for r in self.sensed.registration
             ]
