@@ -1,4 +1,5 @@
-"""Simulation: SAPIEN physics scenes (isolation, clutter) and two-view sensing by ray casting.
+"""Simulation: SAPIEN physics scenes (isolation, clutter), two-view sensing by ray casting, and the
+static grasp/place oracle (box hand model and python-fcl collisions; issue 4, in progress).
 
 ```python
 from pydesc.objects.pools import load_pool
@@ -9,7 +10,17 @@ sensed = sense_scene(scene)                                     # two paper view
 ```
 """
 
+from pydesc.sim.grasps import GRASP_MODES, GraspConfig, GraspOracle, GraspOutcome, reach_grasp
 from pydesc.sim.physics import PhysicsConfig, PhysicsScene, SettleResult, SimulationError
+from pydesc.sim.places import (
+    PLACE_MODES,
+    PlaceConfig,
+    PlaceOracle,
+    PlaceOutcome,
+    reach_place,
+    temporary_place_set,
+    two_step_place_set,
+)
 from pydesc.sim.registration import RegistrationConfig, register_points
 from pydesc.sim.scenes import (
     RESTING_FACES,
@@ -21,6 +32,18 @@ from pydesc.sim.scenes import (
 from pydesc.sim.sensing import RegistrationReport, SensedScene, SensingConfig, sense_scene
 
 __all__ = [
+    "GRASP_MODES",
+    "PLACE_MODES",
+    "GraspConfig",
+    "GraspOracle",
+    "GraspOutcome",
+    "PlaceConfig",
+    "PlaceOracle",
+    "PlaceOutcome",
+    "reach_grasp",
+    "reach_place",
+    "temporary_place_set",
+    "two_step_place_set",
     "RESTING_FACES",
     "PhysicsConfig",
     "PhysicsScene",
