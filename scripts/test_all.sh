@@ -7,8 +7,8 @@ cargo fmt --all -- --check
 cargo clippy --all-targets --locked -- -D warnings
 cargo test --locked
 pip install --quiet -e ".[test]"
-ruff check pydesc tests benchmarks
-ruff format --check pydesc tests benchmarks
+ruff check pydesc tests benchmarks examples
+ruff format --check pydesc tests benchmarks examples
 mypy
 python -m mypy.stubtest pydesc._core
 python -m pytest -q

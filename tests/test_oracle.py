@@ -347,10 +347,10 @@ def test_bad_poses_and_modes_raise_clear_errors(scene):
         check_pose(np.diag([2.0, 1.0, 1.0, 1.0]), "T")
     with pytest.raises(ValueError, match=r"\(4, 4\)"):
         reach_grasp(scene, np.eye(3), "assume")
-    with pytest.raises(ValueError, match="'assume', 'antipodal'"):
-        reach_grasp(scene, _top_grasp(scene), "physics")
-    with pytest.raises(ValueError, match="'static'"):
-        reach_place(scene, 0, np.eye(4), np.eye(4), mode="physics")
+    with pytest.raises(ValueError, match="'assume', 'antipodal', 'physics'"):
+        reach_grasp(scene, _top_grasp(scene), "telepathy")
+    with pytest.raises(ValueError, match="'static', 'physics'"):
+        reach_place(scene, 0, np.eye(4), np.eye(4), mode="telepathy")
     with pytest.raises(ValueError, match="held_index"):
         reach_place(scene, 3, np.eye(4), np.eye(4))
 

@@ -9,6 +9,11 @@ object's mesh, with a fixed seed) inside the hand's closing region. Outcome mode
   and the closing fingers must meet the grasped object at an antipodal pair: surface points near
   both finger planes whose outward normals lie within the friction cone (15°) of the directions
   the fingers push from (+y at the +y finger, −y at the −y finger).
+* ``physics`` (ours): the fully open box hand must not touch the table or any object (python-fcl)
+  at the grasp pose nor at the pre-grasp pose backed off along −approach; then a floating
+  parallel-jaw gripper in SAPIEN approaches, closes with limited force and lifts 10 cm
+  (:mod:`pydesc.sim.gripper`). Success iff the object came up; ``T_hand_object`` is the in-hand
+  pose read back from the simulation, not the pre-grasp relative pose.
 
 Outcomes are deterministic per scene, so :class:`GraspOracle` memoizes them; :func:`grasp_oracle`
 keeps one oracle per scene and config.
@@ -25,6 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from pydesc.geometry import HandGeometry
 from pydesc.objects.model import ObjectModel
 from pydesc.sim.collision import check_pose, scene_collision
+from pydesc.sim.gripper import GripperConfig, simulate_grasp
 from pydesc.sim.hand import inner_aperture_m
 from pydesc.sim.physics import PhysicsConfig
 from pydesc.sim.scenes import SettledScene
@@ -40,8 +46,8 @@ __all__ = [
     "surface_samples",
 ]
 
-GRASP_MODES = ("assume", "antipodal")
-"""Grasp outcome modes implemented here (``physics`` needs the SAPIEN gripper, not built yet)."""
+GRASP_MODES = ("assume", "antipodal", "physics")
+"""Grasp outcome modes (see the module docstring)."""
 
 
 def check_mode(mode: str, modes: tuple[str, ...], name: str = "mode") -> str:
@@ -68,7 +74,9 @@ class GraspConfig:
     closing direction) of the extreme point on that side: about the spacing of 2000 samples on a
     bottle, so the band holds a few dozen points."""
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
-    """Only its table size is used (the collision table)."""
+    """The collision table's size; in ``physics`` mode also the simulation constants."""
+    gripper: GripperConfig = field(default_factory=GripperConfig)
+    """The simulated gripper of ``physics`` mode (grip force, speeds, success thresholds)."""
 
 
 @dataclass(frozen=True)
@@ -80,7 +88,8 @@ class GraspOutcome:
     object_index: int | None
     """Index (into the scene's models) of the object in the closing region, ``None`` if none."""
     reason: str
-    """``"ok"``, ``"no object"``, ``"hand collision"`` or ``"not antipodal"``."""
+    """``"ok"``, ``"no object"``, ``"hand collision"``, ``"not antipodal"`` (``antipodal``), or
+    ``"missed"`` / ``"slipped"`` (``physics``: see :class:`pydesc.sim.gripper.GraspSimulation`)."""
     T_hand_object: NDArray[np.float64] | None
     """``(4, 4)`` in-hand pose of the grasped object on success, else ``None``."""
     mode: str
@@ -163,6 +172,8 @@ class GraspOracle:
         if counts.max(initial=0) == 0:
             return GraspOutcome(False, None, "no object", None, mode)
         index = int(np.argmax(counts))  # ties -> lowest index, deterministic
+        if mode == "physics":
+            return self._physics(T, index)
         if mode == "antipodal":
             if self.collision.hand_collisions(T, self.config.hand).any:
                 return GraspOutcome(False, index, "hand collision", None, mode)
@@ -171,6 +182,20 @@ class GraspOracle:
                 return GraspOutcome(False, index, "not antipodal", None, mode)
         T_hand_object = np.linalg.inv(T) @ self.scene.poses[index]
         return GraspOutcome(True, index, "ok", T_hand_object, mode)
+
+    def _physics(self, T: NDArray[np.float64], index: int) -> GraspOutcome:
+        cfg = self.config
+        T_pre = T.copy()
+        T_pre[:3, 3] -= cfg.gripper.pregrasp_m * T[:3, 0]
+        # The approach path is a straight line between these two poses; both ends clear is the
+        # static check, the simulation then catches anything the moving hand pushes.
+        for pose in (T, T_pre):
+            if self.collision.hand_collisions(pose, cfg.hand).any:
+                return GraspOutcome(False, index, "hand collision", None, "physics")
+        sim = simulate_grasp(self.scene.physics(cfg.physics), index, T, cfg.hand, cfg.gripper)
+        return GraspOutcome(
+            sim.success, index, sim.reason, sim.T_hand_object if sim.success else None, "physics"
+        )
 
     def _antipodal(self, y: NDArray[np.float64], normals_hand: NDArray[np.float64]) -> bool:
         """Closing the fingers along y, each stops at the extreme surface point on its side; the grasp

@@ -17,6 +17,15 @@ or hand vs table or other objects; the object penetrating the table counts) → 
 of the object's +z from world up above 20° → ``"tilt"``; gap between its lowest point and the table
 top above 3 cm → ``"too high"``; else success. Reward 1/0, or the paper's robot-run shaping: 1 up to
 a 2 cm gap, then exp(−50·(gap − 0.02)).
+
+``physics`` outcome (ours): the same collision check (→ ``"collision"``) and release gap (→
+``"too high"``), but no tilt check at the release; instead the object is released in a fresh
+physics scene of the other objects and simulated until at rest or 2 s
+(:func:`pydesc.sim.gripper.simulate_place`). Then: not resting on the table (fell off it, or came
+to rest on another object) → ``"off table"``; tilt of its +z above 20° → ``"fell over"``; else
+success, rewarded as in ``static`` from the release gap. A release tilted by less than 20° that
+topples fails here and passes ``static``; one tilted by more than 20° that rights itself passes
+here and fails ``static``.
 """
 
 from __future__ import annotations
@@ -31,8 +40,9 @@ from scipy.spatial import ConvexHull
 from pydesc.geometry import HandGeometry
 from pydesc.sim.collision import check_pose, scene_collision
 from pydesc.sim.grasps import check_mode
+from pydesc.sim.gripper import simulate_place
 from pydesc.sim.hand import PAPER_HAND, hand_boxes
-from pydesc.sim.physics import PhysicsConfig
+from pydesc.sim.physics import PhysicsConfig, PhysicsScene
 from pydesc.sim.scenes import SettledScene
 
 __all__ = [
@@ -52,8 +62,8 @@ __all__ = [
     "two_step_place_set",
 ]
 
-PLACE_MODES = ("static",)
-"""Place outcome modes implemented here (``physics`` needs the SAPIEN gripper, not built yet)."""
+PLACE_MODES = ("static", "physics")
+"""Place outcome modes (see the module docstring)."""
 
 PLACE_FAMILIES = ("down", "side")
 """Hand pointing down, hand pointing sideways (approach horizontal, hand axis vertical)."""
@@ -195,7 +205,12 @@ class PlaceConfig:
     shaped_rate_per_m: float = 50.0
     """... then exp(−rate·(gap − shaped_gap_m))."""
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
-    """Only its table size is used (the collision table)."""
+    """The collision table's size; in ``physics`` mode also the simulation constants."""
+    physics_settle_time_s: float = 2.0
+    """``physics`` mode: simulated-time cap of the settle after the release (DESIGN.md §5: 2 s)."""
+    on_table_m: float = 0.005
+    """``physics`` mode: the object rests on the table when its lowest point ends within this of
+    the table top (and its centre of mass over it)."""
 
 
 @dataclass(frozen=True)
@@ -204,11 +219,14 @@ class PlaceOutcome:
 
     success: bool
     reason: str
-    """``"ok"``, ``"collision"``, ``"tilt"`` or ``"too high"``."""
+    """``"ok"``, ``"collision"``, ``"tilt"`` (``static``), ``"too high"``, or ``"fell over"`` and
+    ``"off table"`` (``physics``)."""
     tilt_deg: float
-    """Angle between the object's +z and world up at the place, degrees."""
+    """Angle between the object's +z and world up, degrees: at the release (``static``, and
+    ``physics`` when nothing was simulated), after settling (``physics`` when simulated)."""
     gap_m: float
-    """Height of the object's lowest point above the table top (negative = inside the table)."""
+    """Height of the object's lowest point above the table top at the release, metres (negative =
+    inside the table)."""
     reward: float
     """1/0, or the shaped reward (0 after a collision or tilt failure)."""
     mode: str
@@ -255,33 +273,68 @@ class PlaceOracle:
             self.hits += 1
             return cached
         self.misses += 1
-        result = self._static(int(held_index), T_ho, T_wh, opening_m)
+        if mode == "physics":
+            result = self._physics(int(held_index), T_ho, T_wh, opening_m)
+        else:
+            result = self._static(int(held_index), T_ho, T_wh, opening_m)
         self._cache[key] = result
         return result
+
+    def _release_checks(
+        self, index: int, T: NDArray[np.float64], T_wh: NDArray[np.float64], opening_m: float | None
+    ) -> tuple[float, float, tuple[str, ...]]:
+        """Tilt (degrees), gap (metres) and what collides, for the object released at ``T``."""
+        tilt = float(np.degrees(np.arccos(np.clip(T[2, 2], -1.0, 1.0))))
+        gap = float((self._hull_vertices[index] @ T[2, :3] + T[2, 3]).min())
+        hits = self.collision.object_collisions(index, T).names()
+        hand = self.collision.hand_collisions(T_wh, self.config.hand, opening_m, exclude=index).names()
+        collided = hits + tuple(f"hand/{n}" for n in hand)
+        if gap <= 0.0 and "table" not in hits:
+            collided = collided + ("table",)  # touching or buried: the surface check alone decides
+        return tilt, gap, collided
+
+    def _reward(self, success: bool, gap: float) -> float:
+        cfg = self.config
+        if cfg.shaped_reward:
+            return float(np.exp(-cfg.shaped_rate_per_m * max(0.0, gap - cfg.shaped_gap_m)))
+        return 1.0 if success else 0.0
 
     def _static(
         self, index: int, T_ho: NDArray[np.float64], T_wh: NDArray[np.float64], opening_m: float | None
     ) -> PlaceOutcome:
         cfg = self.config
-        T = T_wh @ T_ho
-        tilt = float(np.degrees(np.arccos(np.clip(T[2, 2], -1.0, 1.0))))
-        gap = float((self._hull_vertices[index] @ T[2, :3] + T[2, 3]).min())
-        hits = self.collision.object_collisions(index, T).names()
-        hand = self.collision.hand_collisions(T_wh, cfg.hand, opening_m, exclude=index).names()
-        collided = hits + tuple(f"hand/{n}" for n in hand)
-        if gap <= 0.0 and "table" not in hits:
-            collided = collided + ("table",)  # touching or buried: the surface check alone decides
+        tilt, gap, collided = self._release_checks(index, T_wh @ T_ho, T_wh, opening_m)
         if collided:
             return PlaceOutcome(False, "collision", tilt, gap, 0.0, "static", collided)
         if tilt > cfg.max_tilt_deg:
             return PlaceOutcome(False, "tilt", tilt, gap, 0.0, "static")
         success = gap <= cfg.max_gap_m
-        if cfg.shaped_reward:
-            excess = max(0.0, gap - cfg.shaped_gap_m)
-            reward = float(np.exp(-cfg.shaped_rate_per_m * excess))
-        else:
-            reward = 1.0 if success else 0.0
-        return PlaceOutcome(success, "ok" if success else "too high", tilt, gap, reward, "static")
+        reason = "ok" if success else "too high"
+        return PlaceOutcome(success, reason, tilt, gap, self._reward(success, gap), "static")
+
+    def _physics(
+        self, index: int, T_ho: NDArray[np.float64], T_wh: NDArray[np.float64], opening_m: float | None
+    ) -> PlaceOutcome:
+        cfg = self.config
+        T = T_wh @ T_ho
+        tilt, gap, collided = self._release_checks(index, T, T_wh, opening_m)
+        if collided:
+            return PlaceOutcome(False, "collision", tilt, gap, 0.0, "physics", collided)
+        if gap > cfg.max_gap_m:  # decided at the release: no need to watch it fall
+            return PlaceOutcome(False, "too high", tilt, gap, self._reward(False, gap), "physics")
+        sim = PhysicsScene(cfg.physics)
+        for i, (model, pose) in enumerate(zip(self.scene.models, self.scene.poses)):
+            if i != index:  # the held object's settled copy is where it was picked from: gone
+                sim.add_object(model, pose)
+        handle = sim.add_object(self.scene.models[index], T)
+        after = simulate_place(
+            sim, handle, self._hull_vertices[index], cfg.physics_settle_time_s, cfg.on_table_m
+        )
+        if not after.on_table:
+            return PlaceOutcome(False, "off table", after.tilt_deg, gap, 0.0, "physics")
+        if after.tilt_deg > cfg.max_tilt_deg:
+            return PlaceOutcome(False, "fell over", after.tilt_deg, gap, 0.0, "physics")
+        return PlaceOutcome(True, "ok", after.tilt_deg, gap, self._reward(True, gap), "physics")
 
 
 _ORACLES: weakref.WeakKeyDictionary[SettledScene, dict[PlaceConfig, PlaceOracle]] = (
