@@ -26,12 +26,12 @@ warnings.filterwarnings("ignore")
 import trimesh  # noqa: E402
 from trimesh.collision import CollisionManager  # noqa: E402
 
-from pydesc.geometry import sample_grasp_candidates  # noqa: E402
+from pydesc.geometry import CandidateConfig, sample_grasp_candidates  # noqa: E402
 from pydesc.objects.generator import generate_bottle, generate_mug  # noqa: E402
-from pydesc.sim.grasps import grasp_oracle, surface_samples  # noqa: E402
+from pydesc.sim.grasps import GraspOracle, grasp_oracle, surface_samples  # noqa: E402
 from pydesc.sim.hand import closing_region, hand_boxes  # noqa: E402
 from pydesc.sim.physics import TABLE_THICKNESS_M, PhysicsConfig  # noqa: E402
-from pydesc.sim.places import free_table_spot, place_oracle, two_step_place_set  # noqa: E402
+from pydesc.sim.places import PlaceOracle, free_table_spot, place_oracle, two_step_place_set  # noqa: E402
 from pydesc.sim.scenes import make_clutter_scene, make_isolation_scene  # noqa: E402
 from pydesc.sim.sensing import sense_scene  # noqa: E402
 
@@ -119,6 +119,29 @@ def _bench_scene(name: str, scene, repeats: int) -> list[tuple[str, str, int, fl
     return rows
 
 
+def _bench_physics(name, scene) -> list[tuple[str, str, int, float, float]]:
+    """``physics`` grasps and places, against the ``antipodal`` / ``static`` checks of the same
+    queries in the same run (each ``physics`` outcome builds its own SAPIEN scene)."""
+    sensed = sense_scene(scene)
+    grasps = list(sample_grasp_candidates(sensed.cloud, CandidateConfig(), seed=0).poses)[:12]
+    oracle = GraspOracle(scene)
+    places = PlaceOracle(scene)
+    rows = []
+    ours = _per_call_ms(lambda T: oracle._compute(T, "physics"), grasps, 1)
+    base = _per_call_ms(lambda T: oracle._compute(T, "antipodal"), grasps, 3)
+    rows.append((name, "grasp `physics` (vs `antipodal`)", len(grasps), ours, base))
+    held = [(g.object_index, g.T_hand_object) for T in grasps if (g := oracle.outcome(T, "assume")).success]
+    P = two_step_place_set(free_table_spot(scene, seed=0))
+    # Only places that pass the release checks are simulated; time those (the others cost ~0.3 ms).
+    pairs = [(i, T_ho, T) for i, T_ho in held[:6] for T in P]
+    simulated = [q for q in pairs if places._static(q[0], q[1], q[2], None).reason in ("ok", "tilt")][:20]
+    if simulated:
+        ours = _per_call_ms(lambda q: places._physics(q[0], q[1], q[2], None), simulated, 1)
+        base = _per_call_ms(lambda q: places._static(q[0], q[1], q[2], None), simulated, 3)
+        rows.append((name, "place `physics`, simulated (vs `static`)", len(simulated), ours, base))
+    return rows
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--repeats", type=int, default=10, help="passes over each query set")
@@ -144,6 +167,16 @@ def main() -> None:
         print(
             f"| {name} | {what} | {n} | {ours:.3f} | {theirs:.3f} | {theirs / ours:.1f}× | {hit:.4f} | {target} |"
         )
+
+    physics_rows = [row for name, scene in scenes.items() for row in _bench_physics(name, scene)]
+    print()
+    print(
+        "| scene | outcome | queries | physics (ms) | check of the same queries (ms) | physics / check | target |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    for name, what, n, ours, base in physics_rows:
+        target = "< 100 ms" if "grasp" in what else "< 20 ms"
+        print(f"| {name} | {what} | {n} | {ours:.1f} | {base:.3f} | {ours / base:.0f}× | {target} |")
 
 
 if __name__ == "__main__":

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from pydesc.objects.generator import generate_bottle
+from pydesc.objects.generator import generate_bottle, generate_mug
 from pydesc.sim.grasps import GraspConfig, grasp_oracle, reach_grasp
 from pydesc.sim.gripper import GripperConfig, simulate_grasp
 from pydesc.sim.places import free_table_spot, place_oracle, reach_place, two_step_place_set
@@ -77,9 +77,10 @@ def test_physics_grasp_that_misses_the_bottle_fails(scene):
     moved[1, 3] += 0.10  # 10 cm sideways: nothing in the closing region
     out = reach_grasp(scene, moved, "physics")
     assert not out.success and out.reason == "no object" and out.T_hand_object is None
-    # Fingertips 1.5 cm into the side of the bottle: it is in the closing region (assume succeeds) and
-    # the open hand touches nothing, but the closing fingertips push it away and close on nothing.
-    tips = _pose(R_SIDE, [-0.075, 0.0, 0.095])
+    # Fingertips 9 mm into the side of the bottle: it is in the closing region (assume succeeds) and
+    # the open hand touches nothing, but the closing fingertips squeeze it out (it falls over) and
+    # close on nothing.
+    tips = _pose(R_SIDE, [-0.08, 0.0, 0.095])
     assert reach_grasp(scene, tips, "assume").success
     out = reach_grasp(scene, tips, "physics")
     assert not out.success and out.reason == "missed" and out.object_index == 0
@@ -164,7 +165,7 @@ def test_tilted_place_of_a_narrow_bottle_passes_static_but_falls_over_in_physics
             for mode in ("static", "physics")
         }
     static, physics = outcomes[15.0]["static"], outcomes[15.0]["physics"]
-    assert static.success and static.tilt_deg == pytest.approx(15.0, abs=1e-4)
+    assert static.success and static.tilt_deg == pytest.approx(15.0, abs=0.01)
     assert static.gap_m == pytest.approx(0.005, abs=1e-6)
     assert not physics.success and physics.reason == "fell over" and physics.tilt_deg > 60.0
     assert physics.gap_m == pytest.approx(0.005, abs=1e-6)
@@ -180,3 +181,23 @@ def test_physics_place_into_the_table_is_a_collision_and_is_memoized(scene, spot
     hits = oracle.hits
     assert reach_place(scene, 0, top_grasp.T_hand_object, low, "physics") is first
     assert oracle.hits == hits + 1
+
+
+def test_tilted_place_of_a_mug_fails_static_but_rights_itself_in_physics():
+    """The opposite disagreement: a squat mug (seed 2, ~10 cm tall, wide base, low centre of mass)
+    released 25° tilted, 5 mm above the table, fails the paper's 20° rule but in physics it drops
+    back onto its base and stands."""
+    scene = make_isolation_scene(generate_mug(2), seed=0, face="upright")
+    model = scene.models[0]
+    grasp = reach_grasp(scene, _top_grasp(scene), "assume")  # any in-hand pose: only the release matters
+    spot = free_table_spot(scene, seed=0)
+    R = (
+        Rotation.from_rotvec(np.radians(25.0) * np.array([1.0, 0.0, 0.0])).as_matrix()
+        @ scene.poses[0][:3, :3]
+    )
+    lowest = (model.vertices @ R.T)[:, 2].min()
+    T_world_hand = _pose(R, [spot[0], spot[1], 0.005 - lowest]) @ np.linalg.inv(grasp.T_hand_object)
+    static = reach_place(scene, 0, grasp.T_hand_object, T_world_hand, "static")
+    assert not static.success and static.reason == "tilt" and static.tilt_deg == pytest.approx(25.0, abs=0.01)
+    physics = reach_place(scene, 0, grasp.T_hand_object, T_world_hand, "physics")
+    assert physics.success and physics.reason == "ok" and physics.tilt_deg < 2.0

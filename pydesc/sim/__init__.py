@@ -1,5 +1,6 @@
 """Simulation: SAPIEN physics scenes (isolation, clutter), two-view sensing by ray casting, and the
-static grasp/place oracle (box hand model and python-fcl collisions; issue 4, in progress).
+grasp/place oracle (box hand and python-fcl collisions for `assume`/`antipodal`/`static`, a floating
+SAPIEN gripper for `physics`; issue 4, in progress).
 
 ```python
 from pydesc.objects.pools import load_pool
@@ -11,6 +12,7 @@ sensed = sense_scene(scene)                                     # two paper view
 """
 
 from pydesc.sim.grasps import GRASP_MODES, GraspConfig, GraspOracle, GraspOutcome, reach_grasp
+from pydesc.sim.gripper import GripperConfig
 from pydesc.sim.physics import PhysicsConfig, PhysicsScene, SettleResult, SimulationError
 from pydesc.sim.places import (
     PLACE_MODES,
@@ -37,6 +39,7 @@ __all__ = [
     "GraspConfig",
     "GraspOracle",
     "GraspOutcome",
+    "GripperConfig",
     "PlaceConfig",
     "PlaceOracle",
     "PlaceOutcome",

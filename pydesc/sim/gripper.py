@@ -5,7 +5,7 @@
 boxes only (the renderer does not run here). Its root is fixed at the *pre-grasp* pose, the grasp
 pose backed off ``pregrasp_m`` along −approach; below it:
 
-* ``approach``: a massless-looking carrier link on a prismatic joint along the hand's x (approach);
+* ``approach``: a shapeless carrier link on a prismatic joint along the hand's x (approach);
 * ``palm``: palm plate and gripper body, on a prismatic joint along world +z (the lift), expressed
   in the hand frame, so one joint lifts whatever the hand orientation;
 * ``finger+y`` / ``finger-y``: one prismatic joint each, closing along ∓y from fully open.
@@ -14,21 +14,27 @@ The approach and lift joints have stiff position drives whose targets are ramped
 the hand moves at :attr:`GripperConfig.approach_speed_m_s` / ``lift_speed_m_s``). The finger drives
 aim at fully closed through a stiff spring whose force is capped at :attr:`GripperConfig.grip_force_n`
 (40 N per finger): on contact the spring saturates, so each finger squeezes with the cap whatever
-the object's width. With friction 0.8 that holds ≈ 64 N, far above the heaviest object (0.5 kg,
-≈ 5 N). Gripper links ignore gravity: a real arm carries the hand.
+the object's width. With the pads' friction 1.0 (averaged with the objects' 0.8) two fingers hold
+≈ 2·40·0.9 = 72 N, far above the heaviest object (0.5 kg, ≈ 5 N). Gripper links ignore gravity: a
+real arm carries the hand. Approach and lift at 0.25 m/s: 5 cm in 0.2 s, 10 cm in 0.4 s.
 
-**Grasp** (:func:`simulate_grasp`): fresh physics scene at the settled poses, gripper open at the
-pre-grasp, approach to the grasp pose, close until the fingers stop, lift ``lift_m`` (10 cm), hold
-briefly. Success iff the identified object's centre of mass rose at least ``min_rise_m`` (5 cm)
-and the fingers still hold something (opening above ``min_opening_m``). ``"missed"``: the fingers
+**Grasp** (:func:`simulate_grasp`): fresh physics scene at the settled poses (objects asleep until
+touched, see :func:`_put_to_sleep`), gripper open at the pre-grasp, approach to the grasp pose,
+close until the fingers stop, lift ``lift_m`` (10 cm), hold briefly. Success iff the identified
+object's centre of mass rose at least ``min_rise_m`` (5 cm) and the fingers still hold something
+(opening above ``min_opening_m``). ``"missed"``: the fingers
 closed (nearly) fully, i.e. nothing between them; ``"slipped"``: something was between the fingers
 but the object did not come up (it slid out, or the fingers held only its edge). The in-hand pose
-``T_hand_object`` is read back from the simulation at the end of the lift.
+``T_hand_object`` is read back from the simulation at the end of the lift. About 250 steps of
+1/240 s; on a 2-core machine ≈ 25 ms for an isolated bottle, ≈ 40–50 ms for a mug or in clutter.
 
-**Place** (:func:`simulate_place`): the object is released at ``T_world_hand @ T_hand_object`` in a
-fresh scene of the *other* objects (the gripper is not simulated: the static check has already
-shown that the open hand touches nothing, and an opening hand only moves away), then simulated
-until at rest or 2 s (:attr:`pydesc.sim.places.PlaceConfig.physics_settle_time_s`).
+**Place** (:func:`simulate_place`): the object is released at rest at ``T_world_hand @
+T_hand_object`` in a fresh scene of the *other* objects, which sleep until touched (see
+:func:`_put_to_sleep`). The gripper is not simulated: the static check has already shown that the
+open hand touches nothing, and an opening hand only moves away. The scene is simulated until at
+rest or 2 s (:attr:`pydesc.sim.places.PlaceConfig.physics_settle_time_s`): ≈ 10–17 ms. Narrow
+round-based bottles released ~10° tilted can rock on their base rim past the 2 s cap (PhysX
+without PCM hardly damps it); their tilt is then judged as it is at 2 s.
 """
 
 from __future__ import annotations
@@ -40,7 +46,8 @@ from numpy.typing import NDArray
 
 from pydesc.geometry import HandGeometry
 from pydesc.sim.hand import PAPER_HAND, hand_boxes, inner_aperture_m
-from pydesc.sim.physics import PhysicsScene, _quat_wxyz, _sapien, pose_to_matrix
+from pydesc.sim.physics import PhysicsConfig, PhysicsScene, _quat_wxyz, _sapien, pose_to_matrix
+from pydesc.sim.scenes import SettledScene
 
 __all__ = [
     "GraspSimulation",
@@ -253,6 +260,15 @@ class _Gripper:
         return pose_to_matrix(self.palm.get_entity_pose())
 
 
+def _put_to_sleep(sim: PhysicsScene) -> None:
+    """Put every object of ``sim`` to sleep. A settled pile rebuilt in a fresh scene is not exactly
+    in equilibrium (contact caches are lost): awake, a 7-bottle clutter pile drifted by up to 4.5 cm
+    during a 2 s place and held the rest check up (17 ms instead of 9). Asleep, objects stay put
+    until something touches them, which wakes them."""
+    for body in sim._bodies:  # PhysicsScene has no public accessor for its bodies
+        body.put_to_sleep()
+
+
 def _com_z(sim: PhysicsScene, index: int) -> float:
     T = sim.pose(index)
     return float(T[2, :3] @ sim.models[index].center_of_mass + T[2, 3])
@@ -271,6 +287,7 @@ def simulate_grasp(
     dt = sim.config.timestep_s
     T_pre = T_world_hand.copy()
     T_pre[:3, 3] -= config.pregrasp_m * T_world_hand[:3, 0]
+    _put_to_sleep(sim)
     gripper = _Gripper(sim, T_pre, hand, config)
     z0 = _com_z(sim, object_index)
     steps = 0
@@ -319,22 +336,31 @@ def simulate_grasp(
 
 
 def simulate_place(
-    sim: PhysicsScene,
-    held_model_index: int,
+    scene: SettledScene,
+    held_index: int,
+    T_world_object: NDArray[np.float64],
     hull_vertices: NDArray[np.float64],
+    physics: PhysicsConfig = PhysicsConfig(),
     settle_time_s: float = 2.0,
     on_table_m: float = 0.005,
 ) -> PlaceSimulation:
-    """Let object ``held_model_index`` of ``sim`` (already at its release pose, at rest) fall and
-    settle for at most ``settle_time_s`` seconds; ``hull_vertices`` ``(V, 3)`` (its convex hull,
-    object frame, metres) give its lowest point. It is on the table when its centre of mass is over
-    the table top and its lowest point within ``on_table_m`` of z = 0 (not resting on another
-    object, not fallen off)."""
+    """Release object ``held_index`` of ``scene`` at rest at ``T_world_object`` ``(4, 4)`` among the
+    other objects (at their settled poses; the held one's settled copy is gone, it was picked up) and
+    simulate until at rest or ``settle_time_s`` seconds. ``hull_vertices`` ``(V, 3)`` (its convex
+    hull, object frame, metres) give its lowest point. It is on the table when its centre of mass
+    is over the table top and its lowest point within ``on_table_m`` of z = 0 (not resting on
+    another object, not fallen off)."""
+    sim = PhysicsScene(physics)
+    for i, (model, pose) in enumerate(zip(scene.models, scene.poses)):
+        if i != held_index:
+            sim.add_object(model, pose)
+    _put_to_sleep(sim)
+    handle = sim.add_object(scene.models[held_index], T_world_object)
     result = sim.settle(settle_time_s, ignore_below_z=-0.05)
-    T = sim.pose(held_model_index)
+    T = sim.pose(handle)
     tilt = float(np.degrees(np.arccos(np.clip(T[2, 2], -1.0, 1.0))))
     lowest = float((hull_vertices @ T[2, :3] + T[2, 3]).min())
-    com = T[:3, :3] @ sim.models[held_model_index].center_of_mass + T[:3, 3]
+    com = T[:3, :3] @ sim.models[handle].center_of_mass + T[:3, 3]
     half = sim.config.table_half_extent_m
     over_table = bool(np.all(np.abs(com[:2]) < half))
     on_table = over_table and abs(lowest) <= on_table_m

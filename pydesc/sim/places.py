@@ -42,7 +42,7 @@ from pydesc.sim.collision import check_pose, scene_collision
 from pydesc.sim.grasps import check_mode
 from pydesc.sim.gripper import simulate_place
 from pydesc.sim.hand import PAPER_HAND, hand_boxes
-from pydesc.sim.physics import PhysicsConfig, PhysicsScene
+from pydesc.sim.physics import PhysicsConfig
 from pydesc.sim.scenes import SettledScene
 
 __all__ = [
@@ -322,13 +322,14 @@ class PlaceOracle:
             return PlaceOutcome(False, "collision", tilt, gap, 0.0, "physics", collided)
         if gap > cfg.max_gap_m:  # decided at the release: no need to watch it fall
             return PlaceOutcome(False, "too high", tilt, gap, self._reward(False, gap), "physics")
-        sim = PhysicsScene(cfg.physics)
-        for i, (model, pose) in enumerate(zip(self.scene.models, self.scene.poses)):
-            if i != index:  # the held object's settled copy is where it was picked from: gone
-                sim.add_object(model, pose)
-        handle = sim.add_object(self.scene.models[index], T)
         after = simulate_place(
-            sim, handle, self._hull_vertices[index], cfg.physics_settle_time_s, cfg.on_table_m
+            self.scene,
+            index,
+            T,
+            self._hull_vertices[index],
+            cfg.physics,
+            cfg.physics_settle_time_s,
+            cfg.on_table_m,
         )
         if not after.on_table:
             return PlaceOutcome(False, "off table", after.tilt_deg, gap, 0.0, "physics")
