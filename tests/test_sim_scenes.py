@@ -89,7 +89,7 @@ def test_body_mass_properties_come_from_the_watertight_solid(mug):
     assert lo <= mug.mass_kg <= hi
     sim = PhysicsScene()
     sim.add_object(mug, _on_table(mug, np.eye(3)))
-    assert sim._bodies[0].get_mass() == pytest.approx(mug.mass_kg, rel=1e-6)
+    assert sim.bodies[0].get_mass() == pytest.approx(mug.mass_kg, rel=1e-6)
 
 
 @pytest.mark.parametrize("face", RESTING_FACES)

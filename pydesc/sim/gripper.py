@@ -46,7 +46,7 @@ from numpy.typing import NDArray
 
 from pydesc.geometry import HandGeometry
 from pydesc.sim.hand import PAPER_HAND, hand_boxes, inner_aperture_m
-from pydesc.sim.physics import PhysicsConfig, PhysicsScene, _quat_wxyz, _sapien, pose_to_matrix
+from pydesc.sim.physics import PhysicsConfig, PhysicsScene, import_sapien, pose_to_matrix, quat_wxyz
 from pydesc.sim.scenes import SettledScene
 
 __all__ = [
@@ -145,7 +145,7 @@ class PlaceSimulation:
 
 
 def _pose(sapien, T: NDArray[np.float64]):  # (4, 4) -> sapien.Pose
-    return sapien.Pose(np.asarray(T[:3, 3], dtype=np.float32), _quat_wxyz(T[:3, :3]))
+    return sapien.Pose(np.asarray(T[:3, 3], dtype=np.float32), quat_wxyz(T[:3, :3]))
 
 
 def _axis_frame(axis: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -167,7 +167,7 @@ class _Gripper:
         hand: HandGeometry,
         config: GripperConfig,
     ) -> None:
-        sapien = _sapien()
+        sapien = import_sapien()
         physx = sapien.physx
         self.config = config
         self.half_aperture = 0.5 * inner_aperture_m(hand)
@@ -204,7 +204,7 @@ class _Gripper:
             joint.limit = np.array([[lo, hi]], dtype=np.float32)
 
         # Only the palm and fingers touch anything; they share the objects' material.
-        body_material = sim._material  # PhysicsScene keeps it private; the gripper is its guest
+        body_material = sim.material
         root, root_entity = link(None, "gripper_root", config.palm_mass_kg)
         root.joint.type = "fixed"
         approach, approach_entity = link(root, "approach", config.palm_mass_kg)
@@ -220,7 +220,7 @@ class _Gripper:
         root_entity.set_pose(_pose(sapien, T_world_pregrasp))
         entities = [root_entity, approach_entity, palm_entity, plus_entity, minus_entity]
         for entity in entities:
-            sim._scene.add_entity(entity)  # same scene as the objects
+            sim.sapien_scene.add_entity(entity)  # same scene as the objects
         self.articulation = root.articulation
         self.articulation.set_solver_position_iterations(config.solver_position_iterations)
         self.palm = palm
@@ -265,7 +265,7 @@ def _put_to_sleep(sim: PhysicsScene) -> None:
     in equilibrium (contact caches are lost): awake, a 7-bottle clutter pile drifted by up to 4.5 cm
     during a 2 s place and held the rest check up (17 ms instead of 9). Asleep, objects stay put
     until something touches them, which wakes them."""
-    for body in sim._bodies:  # PhysicsScene has no public accessor for its bodies
+    for body in sim.bodies:
         body.put_to_sleep()
 
 

@@ -103,7 +103,8 @@ class SettleResult:
     """True if every body came to rest before the step cap."""
 
 
-def _sapien():  # imported lazily: importing SAPIEN costs ~0.3 s and warns about Vulkan
+def import_sapien():  # -> the sapien module
+    """Imports SAPIEN lazily: the import costs ~0.3 s and warns that no Vulkan device exists."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         import sapien
@@ -118,7 +119,8 @@ def principal_inertia(inertia: ArrayLike) -> tuple[NDArray[np.float64], NDArray[
     return np.maximum(moments, 1e-12), axes
 
 
-def _quat_wxyz(rotation: NDArray[np.float64]) -> NDArray[np.float64]:
+def quat_wxyz(rotation: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Unit quaternion ``(w, x, y, z)`` (SAPIEN's order) of a ``(3, 3)`` rotation."""
     from scipy.spatial.transform import Rotation
 
     x, y, z, w = Rotation.from_matrix(rotation).as_quat()
@@ -138,7 +140,7 @@ class PhysicsScene:
     """
 
     def __init__(self, config: PhysicsConfig = PhysicsConfig()) -> None:
-        sapien = _sapien()
+        sapien = import_sapien()
         self.config = config
         self._sapien = sapien
         scene_config = sapien.physx.PhysxSceneConfig()
@@ -168,6 +170,28 @@ class PhysicsScene:
         entity.add_component(body)
         self._scene.add_entity(entity)
 
+    # ------------------------------------------------------------------------------ access
+
+    @property
+    def sapien(self):  # the sapien module, imported lazily
+        """The ``sapien`` module, for callers that add their own bodies (gripper, box)."""
+        return self._sapien
+
+    @property
+    def sapien_scene(self):
+        """The underlying ``sapien.Scene`` (physics system only)."""
+        return self._scene
+
+    @property
+    def material(self):
+        """The ``PhysxMaterial`` every shape of this scene uses."""
+        return self._material
+
+    @property
+    def bodies(self) -> tuple:
+        """The objects' ``PhysxRigidDynamicComponent`` in handle order."""
+        return tuple(self._bodies)
+
     # ------------------------------------------------------------------------------ objects
 
     def add_object(self, model: ObjectModel, T_world_object: ArrayLike) -> int:
@@ -185,7 +209,7 @@ class PhysicsScene:
         # Mass properties of the watertight solid, not PhysX's estimate from the hulls.
         moments, axes = principal_inertia(model.inertia)
         body.set_mass(model.mass_kg)
-        body.set_cmass_local_pose(sapien.Pose(model.center_of_mass.astype(np.float32), _quat_wxyz(axes)))
+        body.set_cmass_local_pose(sapien.Pose(model.center_of_mass.astype(np.float32), quat_wxyz(axes)))
         body.set_inertia(moments.astype(np.float32))
         body.set_angular_damping(self.config.angular_damping)
         body.set_linear_damping(self.config.linear_damping)
