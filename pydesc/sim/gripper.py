@@ -19,7 +19,7 @@ the object's width. With the pads' friction 1.0 (averaged with the objects' 0.8)
 real arm carries the hand. Approach and lift at 0.25 m/s: 5 cm in 0.2 s, 10 cm in 0.4 s.
 
 **Grasp** (:func:`simulate_grasp`): fresh physics scene at the settled poses (objects asleep until
-touched, see :func:`_put_to_sleep`), gripper open at the pre-grasp, approach to the grasp pose,
+touched, see :func:`put_to_sleep`), gripper open at the pre-grasp, approach to the grasp pose,
 close until the fingers stop, lift ``lift_m`` (10 cm), hold briefly. Success iff the identified
 object's centre of mass rose at least ``min_rise_m`` (5 cm) and the fingers still hold something
 (opening above ``min_opening_m``). ``"missed"``: the fingers
@@ -30,7 +30,7 @@ but the object did not come up (it slid out, or the fingers held only its edge).
 
 **Place** (:func:`simulate_place`): the object is released at rest at ``T_world_hand @
 T_hand_object`` in a fresh scene of the *other* objects, which sleep until touched (see
-:func:`_put_to_sleep`). The gripper is not simulated: the static check has already shown that the
+:func:`put_to_sleep`). The gripper is not simulated: the static check has already shown that the
 open hand touches nothing, and an opening hand only moves away. The scene is simulated until at
 rest or 2 s (:attr:`pydesc.sim.places.PlaceConfig.physics_settle_time_s`): ≈ 10–17 ms. Narrow
 round-based bottles released ~10° tilted can rock on their base rim past the 2 s cap (PhysX
@@ -260,7 +260,7 @@ class _Gripper:
         return pose_to_matrix(self.palm.get_entity_pose())
 
 
-def _put_to_sleep(sim: PhysicsScene) -> None:
+def put_to_sleep(sim: PhysicsScene) -> None:
     """Put every object of ``sim`` to sleep. A settled pile rebuilt in a fresh scene is not exactly
     in equilibrium (contact caches are lost): awake, a 7-bottle clutter pile drifted by up to 4.5 cm
     during a 2 s place and held the rest check up (17 ms instead of 9). Asleep, objects stay put
@@ -287,7 +287,7 @@ def simulate_grasp(
     dt = sim.config.timestep_s
     T_pre = T_world_hand.copy()
     T_pre[:3, 3] -= config.pregrasp_m * T_world_hand[:3, 0]
-    _put_to_sleep(sim)
+    put_to_sleep(sim)
     gripper = _Gripper(sim, T_pre, hand, config)
     z0 = _com_z(sim, object_index)
     steps = 0
@@ -354,7 +354,7 @@ def simulate_place(
     for i, (model, pose) in enumerate(zip(scene.models, scene.poses)):
         if i != held_index:
             sim.add_object(model, pose)
-    _put_to_sleep(sim)
+    put_to_sleep(sim)
     handle = sim.add_object(scene.models[held_index], T_world_object)
     result = sim.settle(settle_time_s, ignore_below_z=-0.05)
     T = sim.pose(handle)

@@ -1,0 +1,546 @@
+"""The multi-step (regrasp) pick-and-place MDP of the paper: ``multi-step-isolation``.
+
+The task (paper, "Regrasping" experiments; DESIGN.md §5–§6): put one object *upright into a box*.
+Actions alternate between a grasp and a place, up to :attr:`MultiStepConfig.max_actions` (paper:
+10) in all:
+
+1. **grasp**: the action set is the grasp candidates sampled on the current sensed cloud (paper:
+   200 samples in the multi-step scenario), each encoded by its descriptor; the outcome comes from
+   :class:`pydesc.sim.grasps.GraspOracle`. A failed grasp ends the episode (reward 0).
+2. **place**: the action set is the *temporary* places (hand down or sideways, grasp frame 5–20 cm
+   above the table at the *start spot*, the centre of the object's initial footprint:
+   :func:`pydesc.sim.places.temporary_place_set`, 32 poses, minus those whose hand hits the table)
+   followed by the *final* places into the open box (:func:`pydesc.sim.box.final_place_set`, hand
+   down only, 16 poses). A final place ends the episode with reward 1 iff it is good
+   (:class:`pydesc.sim.box.BoxPlaceChecker`; ``physics``: released into the box as a SAPIEN static
+   body). A bad temporary place ends it with reward 0. A good temporary place puts the object back
+   on the table: in ``static`` mode at its release pose lowered straight down by the release gap
+   (at most 3 cm) so it touches the table, in ``physics`` mode where it came to rest after the
+   release (:func:`pydesc.sim.gripper.simulate_place`, re-run to read the pose); then the scene is
+   re-sensed, the candidates re-sampled and re-rendered, and the next action is a grasp. If
+   nothing is visible or no candidate is found the episode ends (``terminated``, reward 0,
+   ``info["no_grasps"] = True``); a physics place whose simulation blows up ends it with
+   ``info["place_reason"] = "simulation error"``.
+
+Reaching ``max_actions`` without a final place ends the episode with ``truncated = True``. The box
+is not in the sensed cloud and the grasp oracle ignores it (the object starts at the table centre,
+the box at (0.3, −0.3) m): it matters for final places only.
+
+**Place slots and vector sizes (a decision).** DESIGN.md §6 gives a 36-d state vector (5 flags +
+one-hot of the last place, i.e. 31 place slots) and a 31-d action vector: counts from the authors'
+code that match neither the paper's text nor our sets (32 temporary + 16 final = 48 places). We
+one-hot over our 48 slots (temporary slots 0–31 in :func:`temporary_place_set` order, final slots
+32–47), giving :data:`STATE_DIM` = 5 + 48 = 53 and :data:`ACTION_DIM` = 3 + 48 = 51:
+
+* state vector ``[holding, on table after a temporary place, in the box, episode over,
+  actions taken / max_actions, one-hot(last place slot)]``;
+* action vector ``[grasp, temporary place, final place, one-hot(place slot)]`` (grasps:
+  ``[1, 0, 0, 0…0]``).
+
+**Observation** (a dict; arrays read-only): ``phase`` (0 grasp, 1 place, 2 over);
+``state_image`` ``(C, R, R)`` the descriptor of the last successful grasp (zeros before one);
+``state_vector`` ``(53,)``; ``action_images`` ``(A, C, R, R)`` (grasp phase: the candidates'
+descriptors; place phase: zeros, broadcast without copying); ``action_vectors`` ``(A, 51)``;
+``grasp_poses`` ``(M, 4, 4)``; ``place_poses`` ``(P, 4, 4)`` and ``place_ids`` ``(P,)`` (slots) of the
+place actions.
+
+**Determinism.** Episode ``k`` after ``reset(seed=s)`` draws its object, scene and every later
+sensing / candidate seed from ``numpy.random.default_rng([s, k])``: the same seed and actions give
+the same episode. Every episode gets a fresh scene (ours: re-sensing makes per-scene reuse moot).
+``reset(options={"face": "+x"})`` forces the object's initial resting face (scripted tests,
+curricula).
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field, replace
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pydesc._core import GeometryError
+from pydesc.envs.two_step import PHASE_DONE, PHASE_GRASP, PHASE_PLACE, _check_action, _readonly
+from pydesc.geometry import (
+    CandidateConfig,
+    DescriptorConfig,
+    GraspCandidates,
+    occupancy_grid,
+    render_descriptors,
+    sample_grasp_candidates,
+)
+from pydesc.objects.model import ObjectModel
+from pydesc.objects.pools import SPLITS, load_pool, pool_of_seeds
+from pydesc.sim.box import BoxConfig, BoxPlaceChecker, final_place_set
+from pydesc.sim.grasps import GRASP_MODES, GraspConfig, GraspOracle, GraspOutcome, check_mode
+from pydesc.sim.gripper import simulate_place
+from pydesc.sim.physics import SimulationError
+from pydesc.sim.places import (
+    PLACE_MODES,
+    PlaceConfig,
+    PlaceOracle,
+    PlaceOutcome,
+    hand_clears_table,
+    start_spot,
+    temporary_place_set,
+)
+from pydesc.sim.scenes import RESTING_FACES, SceneConfig, SettledScene, make_isolation_scene
+from pydesc.sim.sensing import SensedScene, SensingConfig, sense_scene
+
+__all__ = [
+    "ACTION_DIM",
+    "FINAL_SLOTS",
+    "MULTI_STEP_ENV_IDS",
+    "N_FINAL",
+    "N_PLACE_SLOTS",
+    "N_STATE_FLAGS",
+    "N_TEMPORARY",
+    "STATE_DIM",
+    "MultiStepConfig",
+    "MultiStepEnv",
+    "make_multi_step",
+]
+
+N_TEMPORARY = 32
+"""Temporary places: 2 families × 16 heights (5–20 cm) at the start spot."""
+N_FINAL = 16
+"""Final places: hand down, 16 heights above the box floor."""
+N_PLACE_SLOTS = N_TEMPORARY + N_FINAL
+"""One-hot length over all places (temporary slots first)."""
+FINAL_SLOTS = range(N_TEMPORARY, N_PLACE_SLOTS)
+"""Slots of the final places."""
+N_STATE_FLAGS = 5
+"""State flags: holding, on table after a temporary place, in box, over, progress."""
+STATE_DIM = N_STATE_FLAGS + N_PLACE_SLOTS
+"""Length of the state vector (53; see the module docstring)."""
+ACTION_DIM = 3 + N_PLACE_SLOTS
+"""Length of an action vector (51; see the module docstring)."""
+
+MULTI_STEP_ENV_IDS = ("multi-step-isolation",)
+"""Environment names."""
+
+
+@dataclass(frozen=True)
+class MultiStepConfig:
+    """A multi-step environment; defaults are the paper's settings unless marked "ours"."""
+
+    category: str = "mug"
+    """Object category: ``"bottle"`` or ``"mug"`` (paper's multi-step experiment: mugs)."""
+    split: Literal["train", "test"] = "train"
+    grasp_mode: str = "assume"
+    """``"assume"`` (paper), ``"antipodal"`` or ``"physics"``."""
+    place_mode: str = "static"
+    """``"static"`` (paper's checks) or ``"physics"`` (released and settled in SAPIEN)."""
+    n_samples: int = 200
+    """Grasp-candidate samples per sensing (paper: 200 in the multi-step scenario)."""
+    max_actions: int = 10
+    """Actions (grasps + places) per episode (paper: 10)."""
+    descriptor_dtype: Literal["uint8", "float32"] = "uint8"
+    pool: tuple[ObjectModel, ...] | tuple[int, ...] | None = field(default=None, compare=False)
+    """Custom pool: models or generator seeds of :attr:`category`."""
+    max_scene_draws: int = 50
+    """Unusable initial scenes skipped in a row before ``reset`` gives up (ours)."""
+    scene: SceneConfig = field(default_factory=SceneConfig)
+    sensing: SensingConfig = field(default_factory=SensingConfig)
+    candidates: CandidateConfig = field(default_factory=CandidateConfig)
+    descriptor: DescriptorConfig = field(default_factory=DescriptorConfig)
+    grasp: GraspConfig = field(default_factory=GraspConfig)
+    place: PlaceConfig = field(default_factory=PlaceConfig)
+    box: BoxConfig = field(default_factory=BoxConfig)
+
+    def __post_init__(self) -> None:
+        check_mode(self.grasp_mode, GRASP_MODES, "grasp_mode")
+        check_mode(self.place_mode, PLACE_MODES, "place_mode")
+        if self.split not in SPLITS:
+            raise ValueError(f"invalid argument `split`: expected one of {SPLITS}, got {self.split!r}")
+        for name in ("n_samples", "max_actions", "max_scene_draws"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+                raise ValueError(f"invalid argument `{name}`: expected a positive integer, got {value!r}")
+        if self.max_actions < 2:
+            raise ValueError("invalid argument `max_actions`: need at least 2 (a grasp and a place)")
+        if self.descriptor_dtype not in ("uint8", "float32"):
+            raise ValueError(
+                f"invalid argument `descriptor_dtype`: want uint8 or float32, got {self.descriptor_dtype!r}"
+            )
+        if self.pool is not None:
+            pool = tuple(self.pool)
+            if not pool:
+                raise ValueError("invalid argument `pool`: the custom pool is empty")
+            object.__setattr__(self, "pool", pool)
+
+
+def make_multi_step(env_id: str = "multi-step-isolation", **overrides: Any) -> MultiStepEnv:
+    """``MultiStepEnv`` for ``"multi-step-isolation"``; ``overrides`` are :class:`MultiStepConfig` fields."""
+    if env_id not in MULTI_STEP_ENV_IDS:
+        raise ValueError(
+            f"invalid argument `env_id`: unknown environment {env_id!r}; expected one of "
+            f"{list(MULTI_STEP_ENV_IDS)}"
+        )
+    return MultiStepEnv(MultiStepConfig(**overrides))
+
+
+def _pool(config: MultiStepConfig) -> tuple[ObjectModel, ...]:
+    if config.pool is None:
+        return tuple(load_pool(config.category, config.split))
+    items = tuple(config.pool)
+    if all(isinstance(m, ObjectModel) for m in items):
+        return tuple(m for m in items if isinstance(m, ObjectModel))
+    return tuple(pool_of_seeds(config.category, [int(s) for s in items if isinstance(s, int | np.integer)]))
+
+
+@dataclass
+class _Sensing:
+    """The current scene as the robot sees it, and its oracles."""
+
+    scene: SettledScene
+    sensed: SensedScene
+    candidates: GraspCandidates
+    descriptors: NDArray[Any]
+    grasp_afterstates: NDArray[np.float32]
+    grasp_oracle: GraspOracle
+    place_oracle: PlaceOracle
+    box_checker: BoxPlaceChecker
+
+
+@dataclass
+class _Episode:
+    rng: np.random.Generator
+    spot_xy: NDArray[np.float64]
+    place_ids: NDArray[np.int64]
+    place_poses: NDArray[np.float64]
+    place_afterstates: NDArray[np.float32]
+    current: _Sensing
+    phase: int = PHASE_GRASP
+    actions: int = 0
+    held: GraspOutcome | None = None
+    held_descriptor: NDArray[Any] | None = None
+    last_slot: int | None = None
+    on_table_after_temporary: bool = False
+    in_box: bool = False
+    temporary_places: int = 0
+
+
+class MultiStepEnv:
+    """The multi-step regrasp environment (Gymnasium-style API; see the module docstring).
+
+    ``reset(seed=..., options=...) -> (obs, info)``, ``step(action) -> (obs, reward, terminated,
+    truncated, info)``. :attr:`scene`, :meth:`preview_grasp` and :meth:`preview_place` are
+    privileged (scripted policies, tests), never a learner's observation.
+    """
+
+    def __init__(self, config: MultiStepConfig | None = None) -> None:
+        self.config = MultiStepConfig() if config is None else config
+        self.pool = _pool(self.config)
+        self._seed: int | None = None
+        self._next_draw = 0
+        self._episode: _Episode | None = None
+        self.skip_reasons: Counter[str] = Counter()
+        """Why initial scenes were skipped since the last seeded reset."""
+        self._temporary_all = np.zeros((0, 4, 4))
+        self._final_all = final_place_set(self.config.box, self.config.place.hand)
+        self._dtype = np.uint8 if self.config.descriptor_dtype == "uint8" else np.float32
+        self._zero_image: NDArray[Any] | None = None
+
+    # ------------------------------------------------------------------ privileged accessors
+    def _ep(self) -> _Episode:
+        if self._episode is None:
+            raise RuntimeError("MultiStepEnv: call reset() first")
+        return self._episode
+
+    @property
+    def scene(self) -> SettledScene:
+        """The current true scene (privileged): the object where the last temporary place left it."""
+        return self._ep().current.scene
+
+    def preview_grasp(self, index: int) -> GraspOutcome:
+        """Outcome grasp candidate ``index`` would have now (privileged, changes nothing)."""
+        ep = self._ep()
+        i = _check_action(index, len(ep.current.candidates), "grasp")
+        return ep.current.grasp_oracle.outcome(ep.current.candidates.poses[i], self.config.grasp_mode)
+
+    def preview_place(self, index: int, grasp_index: int | None = None) -> PlaceOutcome:
+        """Outcome place action ``index`` would have now (privileged, changes nothing): with the held
+        object in the place phase, or in the grasp phase as if candidate ``grasp_index`` held it
+        (``RuntimeError`` if that grasp fails)."""
+        ep = self._ep()
+        i = _check_action(index, len(ep.place_ids), "place")
+        if grasp_index is not None:
+            if ep.phase != PHASE_GRASP:
+                raise RuntimeError("MultiStepEnv.preview_place: `grasp_index` needs the grasp phase")
+            held = self.preview_grasp(grasp_index)
+            if not held.success:
+                raise RuntimeError(f"MultiStepEnv.preview_place: grasp {grasp_index} fails ({held.reason})")
+            return self._place_outcome(ep, i, held)
+        if ep.phase != PHASE_PLACE or ep.held is None:
+            raise RuntimeError("MultiStepEnv.preview_place: nothing is held")
+        return self._place_outcome(ep, i, ep.held)
+
+    # ------------------------------------------------------------------ API
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, Any], dict[str, Any]]:
+        """Start an episode on a fresh scene (see the module docstring for ``seed`` and ``options``)."""
+        options = {} if options is None else dict(options)
+        unknown = set(options) - {"face"}
+        if unknown:
+            raise ValueError(f"invalid argument `options`: unknown keys {sorted(unknown)}; known: ['face']")
+        face = options.get("face")
+        if face is not None and face not in RESTING_FACES:
+            raise ValueError(f"invalid argument `options['face']`: expected one of {RESTING_FACES}")
+        if seed is not None:
+            if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or int(seed) < 0:
+                raise ValueError(f"invalid argument `seed`: expected a non-negative integer, got {seed!r}")
+            self._seed, self._next_draw, self.skip_reasons = int(seed), 0, Counter()
+        elif self._seed is None:
+            self._seed = int(np.random.SeedSequence().entropy % (1 << 63))  # type: ignore[operator]
+        skipped = 0
+        for _ in range(self.config.max_scene_draws):
+            draw = self._next_draw
+            self._next_draw += 1
+            episode, reason = self._start(draw, face)
+            if episode is not None:
+                self._episode = episode
+                break
+            self.skip_reasons[reason] += 1
+            skipped += 1
+        else:
+            raise RuntimeError(
+                f"MultiStepEnv: {self.config.max_scene_draws} scene draws in a row were unusable "
+                f"({dict(self.skip_reasons)})"
+            )
+        scene = episode.current.scene
+        info = {
+            "env_seed": self._seed,
+            "scene_draw": draw,
+            "object_id": scene.models[0].object_id,
+            "resting_face": scene.resting_face,
+            "n_grasps": len(episode.current.candidates),
+            "n_places": len(episode.place_ids),
+            "skipped_scenes": skipped,
+        }
+        return self._observation(), info
+
+    def step(self, action: Any) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
+        """Grasp (phase 0) or place (phase 1) the action'th row of ``obs["action_vectors"]``."""
+        ep = self._episode
+        if ep is None:
+            raise RuntimeError("MultiStepEnv.step: call reset() before step()")
+        if ep.phase == PHASE_DONE:
+            raise RuntimeError("MultiStepEnv.step: the episode has ended; call reset() to start another")
+        if ep.phase == PHASE_GRASP:
+            result = self._grasp(ep, _check_action(action, len(ep.current.candidates), "grasp"))
+        else:
+            index = _check_action(action, len(ep.place_ids), "place")
+            try:
+                result = self._place(ep, index)
+            except SimulationError:  # physics mode: a blown-up simulation ends the episode, flagged
+                ep.phase, ep.held = PHASE_DONE, None
+                info = {"action_kind": "place", "place_index": index, "place_success": False}
+                info.update(place_reason="simulation error", is_success=False, no_grasps=False)
+                result = (self._observation(), 0.0, True, False, info)
+        obs, reward, terminated, _, info = result
+        ep.actions += 1
+        truncated = not terminated and ep.actions >= self.config.max_actions
+        if truncated:
+            ep.phase = PHASE_DONE
+            obs = self._observation()
+        info["actions"] = ep.actions
+        return obs, reward, terminated, truncated, info
+
+    # ------------------------------------------------------------------ internals
+    def _sense(self, scene: SettledScene, rng: np.random.Generator) -> tuple[_Sensing | None, str]:
+        cfg = self.config
+        sense_seed, candidate_seed = (int(s) for s in rng.integers(1 << 62, size=2))
+        try:
+            sensed = sense_scene(scene, cfg.sensing, seed=sense_seed, physics=cfg.scene.physics)
+            candidates = sample_grasp_candidates(
+                sensed.cloud, replace(cfg.candidates, n_samples=cfg.n_samples), seed=candidate_seed
+            )
+        except GeometryError:
+            return None, "nothing visible or no grasp candidates"
+        if len(candidates) == 0:
+            return None, "no grasp candidates"
+        grid = (
+            occupancy_grid(sensed.views, sensed.cloud, cfg.descriptor)
+            if cfg.descriptor.unknown_space
+            else None
+        )
+        descriptors = render_descriptors(
+            sensed.cloud, candidates.poses, cfg.descriptor, grid, dtype=self._dtype
+        )
+        _readonly(candidates.poses)
+        _readonly(descriptors)
+        if self._zero_image is None:
+            self._zero_image = _readonly(np.zeros(descriptors.shape[1:], descriptors.dtype))
+        after = np.zeros((len(candidates), ACTION_DIM), np.float32)
+        after[:, 0] = 1.0
+        return (
+            _Sensing(
+                scene=scene,
+                sensed=sensed,
+                candidates=candidates,
+                descriptors=descriptors,
+                grasp_afterstates=_readonly(after),
+                grasp_oracle=GraspOracle(scene, cfg.grasp),
+                place_oracle=PlaceOracle(scene, cfg.place),
+                box_checker=BoxPlaceChecker(scene, cfg.box, cfg.place),
+            ),
+            "",
+        )
+
+    def _start(self, draw: int, face: str | None) -> tuple[_Episode | None, str]:
+        assert self._seed is not None
+        cfg = self.config
+        rng = np.random.default_rng([self._seed, draw])
+        pool_index = int(rng.integers(len(self.pool)))
+        scene_seed = int(rng.integers(1 << 62))
+        try:
+            scene = make_isolation_scene(self.pool[pool_index], scene_seed, cfg.scene, face=face)
+        except SimulationError:
+            return None, "simulation error"
+        try:
+            current, reason = self._sense(scene, rng)
+        except SimulationError:
+            return None, "simulation error"
+        if current is None:
+            return None, reason
+        spot = start_spot(scene, 0)
+        temporary = temporary_place_set(spot, cfg.place.hand)
+        keep = np.flatnonzero(hand_clears_table(temporary, cfg.place.hand))
+        ids = np.concatenate([keep, np.asarray(FINAL_SLOTS)]).astype(np.int64)
+        poses = np.concatenate([temporary[keep], self._final_all])
+        after = np.zeros((len(ids), ACTION_DIM), np.float32)
+        after[:, 1] = ids < N_TEMPORARY
+        after[:, 2] = ids >= N_TEMPORARY
+        after[np.arange(len(ids)), 3 + ids] = 1.0
+        return (
+            _Episode(
+                rng=rng,
+                spot_xy=_readonly(np.asarray(spot, np.float64)),
+                place_ids=_readonly(ids),
+                place_poses=_readonly(poses),
+                place_afterstates=_readonly(after),
+                current=current,
+            ),
+            "",
+        )
+
+    def _grasp(self, ep: _Episode, index: int) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
+        out = ep.current.grasp_oracle.outcome(ep.current.candidates.poses[index], self.config.grasp_mode)
+        success = out.success and out.T_hand_object is not None and bool(np.isfinite(out.T_hand_object).all())
+        info: dict[str, Any] = {
+            "action_kind": "grasp",
+            "grasp_index": index,
+            "grasp_success": success,
+            "grasp_reason": out.reason if success or not out.success else "non-finite in-hand pose",
+            "no_grasps": False,
+        }
+        if not success:
+            ep.phase = PHASE_DONE
+            info["is_success"] = False
+            return self._observation(), 0.0, True, False, info
+        ep.held, ep.held_descriptor = out, ep.current.descriptors[index]
+        ep.on_table_after_temporary, ep.phase = False, PHASE_PLACE
+        return self._observation(), 0.0, False, False, info
+
+    def _place_outcome(self, ep: _Episode, index: int, held: GraspOutcome) -> PlaceOutcome:
+        assert held is not None and held.object_index is not None and held.T_hand_object is not None
+        T_wh = ep.place_poses[index]
+        if ep.place_ids[index] >= N_TEMPORARY:
+            return ep.current.box_checker.outcome(
+                held.object_index, held.T_hand_object, T_wh, mode=self.config.place_mode
+            )
+        return ep.current.place_oracle.outcome(
+            held.object_index, held.T_hand_object, T_wh, self.config.place_mode
+        )
+
+    def _place(self, ep: _Episode, index: int) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
+        held = ep.held
+        assert held is not None and held.object_index is not None and held.T_hand_object is not None
+        out = self._place_outcome(ep, index, held)
+        slot = int(ep.place_ids[index])
+        final = slot >= N_TEMPORARY
+        ep.last_slot = slot
+        info: dict[str, Any] = {
+            "action_kind": "final place" if final else "temporary place",
+            "place_index": index,
+            "place_id": slot,
+            "place_success": out.success,
+            "place_reason": out.reason,
+            "tilt_deg": out.tilt_deg,
+            "gap_m": out.gap_m,
+            "collisions": out.collisions,
+            "no_grasps": False,
+        }
+        if final or not out.success:
+            ep.phase, ep.held = PHASE_DONE, None
+            ep.in_box = final and out.success
+            info["is_success"] = ep.in_box
+            reward = float(out.reward) if final else 0.0
+            return self._observation(), reward, True, False, info
+        # A good temporary place: the object rests where it was released, lowered onto the table
+        # (static), or where the simulation left it (physics).
+        T = ep.place_poses[index] @ held.T_hand_object
+        if self.config.place_mode == "physics":
+            scene, pc = ep.current.scene, self.config.place
+            model = scene.models[held.object_index]
+            T = simulate_place(
+                scene,
+                held.object_index,
+                T,
+                model.vertices,
+                pc.physics,
+                pc.physics_settle_time_s,
+                pc.on_table_m,
+            ).T_world_object
+        else:
+            T = T.copy()
+            T[2, 3] -= max(0.0, out.gap_m)
+        poses = np.array(ep.current.scene.poses, dtype=np.float64)
+        poses[held.object_index] = T
+        scene = replace(ep.current.scene, poses=poses)
+        ep.held, ep.temporary_places = None, ep.temporary_places + 1
+        ep.on_table_after_temporary = True
+        current, reason = self._sense(scene, ep.rng)
+        if current is None:
+            ep.phase = PHASE_DONE
+            info.update(is_success=False, no_grasps=True, no_grasps_reason=reason)
+            return self._observation(), 0.0, True, False, info
+        ep.current, ep.phase = current, PHASE_GRASP
+        info["n_grasps"] = len(current.candidates)
+        return self._observation(), 0.0, False, False, info
+
+    def _observation(self) -> dict[str, Any]:
+        ep = self._ep()
+        cur = ep.current
+        assert self._zero_image is not None
+        state = np.zeros(STATE_DIM, np.float32)
+        state[:N_STATE_FLAGS] = (
+            float(ep.held is not None),
+            float(ep.on_table_after_temporary),
+            float(ep.in_box),
+            float(ep.phase == PHASE_DONE),
+            ep.actions / self.config.max_actions,
+        )
+        if ep.last_slot is not None:
+            state[N_STATE_FLAGS + ep.last_slot] = 1.0
+        state_image = self._zero_image if ep.held_descriptor is None else ep.held_descriptor
+        if ep.phase == PHASE_GRASP:
+            images, vectors = cur.descriptors, cur.grasp_afterstates
+        elif ep.phase == PHASE_PLACE:
+            images = np.broadcast_to(self._zero_image, (len(ep.place_ids), *self._zero_image.shape))
+            vectors = ep.place_afterstates
+        else:
+            images, vectors = cur.descriptors[:0], cur.grasp_afterstates[:0]
+        return {
+            "phase": ep.phase,
+            "state_image": state_image,
+            "state_vector": _readonly(state),
+            "action_images": images,
+            "action_vectors": vectors,
+            "grasp_poses": cur.candidates.poses,
+            "place_poses": ep.place_poses,
+            "place_ids": ep.place_ids,
+        }
