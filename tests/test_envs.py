@@ -138,30 +138,9 @@ def test_clutter_scene_with_seven_objects():
 
 
 def _scripted_pair(env: TwoStepEnv) -> tuple[int, int] | None:
-    """A privileged planner: with the true object pose and mesh, the (grasp, place) pair whose rigidly
-    carried object ends upright (tilt ≤ 10°) with its lowest point 1–20 mm above the table, the
-    smallest gap first; the grasp must enclose some of the object's vertices (top grasp + down place
-    for an upright bottle, a side grasp with its hand axis along the bottle + side place otherwise)."""
-    data = env.data
-    model, T_obj = data.scene.models[0], data.scene.poses[0]
-    vertices = model.vertices
-    best: tuple[float, int, int] | None = None
-    depth, half_aperture, half_height = 0.06, 0.0425, 0.02
-    for g, T_grasp in enumerate(data.candidates.poses):
-        T_hand_object = np.linalg.inv(T_grasp) @ T_obj
-        local = vertices @ T_hand_object[:3, :3].T + T_hand_object[:3, 3]
-        inside = ((local[:, 0] >= 0) & (local[:, 0] <= depth) & (np.abs(local[:, 1]) < half_aperture)) & (
-            np.abs(local[:, 2]) < half_height
-        )
-        if not inside.any():
-            continue
-        for p, T_place in enumerate(data.place_poses):
-            T = T_place @ T_hand_object
-            tilt = np.degrees(np.arccos(np.clip(T[2, 2], -1, 1)))
-            gap = float((vertices @ T[2, :3] + T[2, 3]).min())
-            if tilt <= 10.0 and 0.001 <= gap <= 0.02 and (best is None or gap < best[0]):
-                best = (gap, g, p)
-    return None if best is None else (best[1], best[2])
+    from pydesc.envs.privileged import privileged_pair
+
+    return privileged_pair(env)
 
 
 def test_scripted_privileged_policy_succeeds_in_most_isolation_scenes():
