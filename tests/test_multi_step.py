@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import pydesc.envs.multi_step as multi_step
 from pydesc._core import GeometryError
+from pydesc.envs import scenes as env_scenes
 from pydesc.envs.multi_step import (
     ACTION_DIM,
     N_FINAL,
@@ -164,7 +164,8 @@ def test_the_action_cap_truncates_and_an_empty_resensing_ends_the_episode(monkey
     def nothing(*args, **kwargs):
         raise GeometryError("no candidates")
 
-    monkeypatch.setattr(multi_step, "sample_grasp_candidates", nothing)
+    # Re-sampling goes through the shared describe_grasps helper of pydesc.envs.scenes.
+    monkeypatch.setattr(env_scenes, "sample_grasp_candidates", nothing)
     env.step(first[0])
     obs, reward, terminated, truncated, info = env.step(first[1])
     assert terminated and reward == 0.0 and info["no_grasps"] and obs["phase"] == PHASE_DONE

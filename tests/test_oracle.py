@@ -23,19 +23,10 @@ from pydesc.sim.places import (
 )
 from pydesc.sim.scenes import SettledScene, make_clutter_scene, make_isolation_scene
 from pydesc.sim.sensing import sense_scene
+from tests.hand_poses import R_SIDE, R_TOP, hand_pose
 
 HAND = HandGeometry()
-# Hand rotations (columns: approach x, closing y, hand axis z, in world coordinates).
-R_TOP = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, -1.0], [-1.0, 0.0, 0.0]])  # approach −z, closing +x
-R_SIDE = np.eye(3)  # approach +x, closing +y, hand axis up: parallel to an upright object's axis
 R_SIDE_AXIS_FLAT = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])  # closing vertical
-
-
-def _pose(R: np.ndarray, t) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3] = R
-    T[:3, 3] = t
-    return T
 
 
 @pytest.fixture(scope="module")
@@ -51,12 +42,12 @@ def spot(scene) -> np.ndarray:
 
 def _top_grasp(scene) -> np.ndarray:
     """Palm 1 cm above the cap, fingers reaching 6 cm down around the neck and shoulder."""
-    return _pose(R_TOP, [0.0, 0.0, scene.models[0].height_m + 0.01])
+    return hand_pose(R_TOP, [0.0, 0.0, scene.models[0].height_m + 0.01])
 
 
 def _side_grasp(R: np.ndarray, z: float = 0.095) -> np.ndarray:
     """Palm 5 cm from the bottle axis on −x, fingertips 1 cm past the axis, at height ``z``."""
-    return _pose(R, [-0.05, 0.0, z])
+    return hand_pose(R, [-0.05, 0.0, z])
 
 
 def _expected_gap(scene, T_hand_object, T_world_hand) -> float:

@@ -11,17 +11,7 @@ from pydesc.sim.grasps import GraspConfig, grasp_oracle, reach_grasp
 from pydesc.sim.gripper import GripperConfig, simulate_grasp
 from pydesc.sim.places import free_table_spot, place_oracle, reach_place, two_step_place_set
 from pydesc.sim.scenes import SettledScene, make_isolation_scene
-
-# Hand rotations (columns: approach x, closing y, hand axis z, in world coordinates).
-R_TOP = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, -1.0], [-1.0, 0.0, 0.0]])  # approach −z, closing +x
-R_SIDE = np.eye(3)  # approach +x, closing +y, hand axis up
-
-
-def _pose(R: np.ndarray, t) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3] = R
-    T[:3, 3] = t
-    return T
+from tests.hand_poses import R_SIDE, R_TOP, hand_pose
 
 
 @pytest.fixture(scope="module")
@@ -38,7 +28,7 @@ def spot(scene) -> np.ndarray:
 def _top_grasp(scene: SettledScene) -> np.ndarray:
     """Palm 1 cm above the cap, fingers reaching 6 cm down around the neck and shoulder."""
     x, y = scene.poses[0][:2, 3]
-    return _pose(R_TOP, [x, y, scene.models[0].height_m + 0.01])
+    return hand_pose(R_TOP, [x, y, scene.models[0].height_m + 0.01])
 
 
 @pytest.fixture(scope="module")
@@ -49,7 +39,7 @@ def top_grasp(scene):
 # ----------------------------------------------------------------------------- grasps
 
 
-def test_physics_top_grasp_lifts_the_upright_bottle_and_reads_back_its_in_hand_pose(scene, top_grasp):
+def test_physics_top_grasp_lifts_the_upright_bottle_and_reads_back_its_in_handhand_pose(scene, top_grasp):
     assert top_grasp.success and top_grasp.reason == "ok" and top_grasp.mode == "physics"
     assert top_grasp.object_index == 0
     T = _top_grasp(scene)
@@ -80,14 +70,14 @@ def test_physics_grasp_that_misses_the_bottle_fails(scene):
     # Fingertips 9 mm into the side of the bottle: it is in the closing region (assume succeeds) and
     # the open hand touches nothing, but the closing fingertips squeeze it out (it falls over) and
     # close on nothing.
-    tips = _pose(R_SIDE, [-0.08, 0.0, 0.095])
+    tips = hand_pose(R_SIDE, [-0.08, 0.0, 0.095])
     assert reach_grasp(scene, tips, "assume").success
     out = reach_grasp(scene, tips, "physics")
     assert not out.success and out.reason == "missed" and out.object_index == 0
 
 
 def test_physics_grasp_rejects_a_hand_in_the_table_without_simulating(scene):
-    into_table = _pose(R_SIDE, [-0.05, 0.0, 0.01])  # fingers span z ∈ [−1, 3] cm
+    into_table = hand_pose(R_SIDE, [-0.05, 0.0, 0.01])  # fingers span z ∈ [−1, 3] cm
     out = reach_grasp(scene, into_table, "physics")
     assert not out.success and out.reason == "hand collision" and out.object_index == 0
 
@@ -158,7 +148,7 @@ def test_tilted_place_of_a_narrow_bottle_passes_static_but_falls_over_in_physics
     for tilt_deg in (8.0, 15.0):
         R = scene.poses[0][:3, :3] @ Rotation.from_rotvec(np.radians(tilt_deg) * axis).as_matrix()
         lowest = (v @ R.T)[:, 2].min()
-        T_world_object = _pose(R, [spot[0], spot[1], 0.005 - lowest])
+        T_world_object = hand_pose(R, [spot[0], spot[1], 0.005 - lowest])
         T_world_hand = T_world_object @ np.linalg.inv(grasp.T_hand_object)
         outcomes[tilt_deg] = {
             mode: reach_place(scene, 0, grasp.T_hand_object, T_world_hand, mode)
@@ -196,7 +186,7 @@ def test_tilted_place_of_a_mug_fails_static_but_rights_itself_in_physics():
         @ scene.poses[0][:3, :3]
     )
     lowest = (model.vertices @ R.T)[:, 2].min()
-    T_world_hand = _pose(R, [spot[0], spot[1], 0.005 - lowest]) @ np.linalg.inv(grasp.T_hand_object)
+    T_world_hand = hand_pose(R, [spot[0], spot[1], 0.005 - lowest]) @ np.linalg.inv(grasp.T_hand_object)
     static = reach_place(scene, 0, grasp.T_hand_object, T_world_hand, "static")
     assert not static.success and static.reason == "tilt" and static.tilt_deg == pytest.approx(25.0, abs=0.01)
     physics = reach_place(scene, 0, grasp.T_hand_object, T_world_hand, "physics")

@@ -16,7 +16,7 @@ Actions alternate between a grasp and a place, up to :attr:`MultiStepConfig.max_
    body). A bad temporary place ends it with reward 0. A good temporary place puts the object back
    on the table: in ``static`` mode at its release pose lowered straight down by the release gap
    (at most 3 cm) so it touches the table, in ``physics`` mode where it came to rest after the
-   release (:func:`pydesc.sim.gripper.simulate_place`, re-run to read the pose); then the scene is
+   release (:attr:`pydesc.sim.places.PlaceOutcome.T_world_object_after`); then the scene is
    re-sensed, the candidates re-sampled and re-rendered, and the next action is a grasp. If
    nothing is visible or no candidate is found the episode ends (``terminated``, reward 0,
    ``info["no_grasps"] = True``); a physics place whose simulation blows up ends it with
@@ -61,20 +61,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pydesc._core import GeometryError
-from pydesc.envs.two_step import PHASE_DONE, PHASE_GRASP, PHASE_PLACE, _check_action, _readonly
+from pydesc.envs.scenes import describe_grasps, readonly, resolve_pool
+from pydesc.envs.two_step import PHASE_DONE, PHASE_GRASP, PHASE_PLACE, _check_action
 from pydesc.geometry import (
     CandidateConfig,
     DescriptorConfig,
     GraspCandidates,
-    occupancy_grid,
-    render_descriptors,
-    sample_grasp_candidates,
 )
 from pydesc.objects.model import ObjectModel
-from pydesc.objects.pools import SPLITS, load_pool, pool_of_seeds
+from pydesc.objects.pools import SPLITS
 from pydesc.sim.box import BoxConfig, BoxPlaceChecker, final_place_set
 from pydesc.sim.grasps import GRASP_MODES, GraspConfig, GraspOracle, GraspOutcome, check_mode
-from pydesc.sim.gripper import simulate_place
 from pydesc.sim.physics import SimulationError
 from pydesc.sim.places import (
     PLACE_MODES,
@@ -181,15 +178,6 @@ def make_multi_step(env_id: str = "multi-step-isolation", **overrides: Any) -> M
     return MultiStepEnv(MultiStepConfig(**overrides))
 
 
-def _pool(config: MultiStepConfig) -> tuple[ObjectModel, ...]:
-    if config.pool is None:
-        return tuple(load_pool(config.category, config.split))
-    items = tuple(config.pool)
-    if all(isinstance(m, ObjectModel) for m in items):
-        return tuple(m for m in items if isinstance(m, ObjectModel))
-    return tuple(pool_of_seeds(config.category, [int(s) for s in items if isinstance(s, int | np.integer)]))
-
-
 @dataclass
 class _Sensing:
     """The current scene as the robot sees it, and its oracles."""
@@ -232,7 +220,7 @@ class MultiStepEnv:
 
     def __init__(self, config: MultiStepConfig | None = None) -> None:
         self.config = MultiStepConfig() if config is None else config
-        self.pool = _pool(self.config)
+        self.pool = resolve_pool(self.config.category, self.config.split, self.config.pool)
         self._seed: int | None = None
         self._next_draw = 0
         self._episode: _Episode | None = None
@@ -355,25 +343,15 @@ class MultiStepEnv:
         sense_seed, candidate_seed = (int(s) for s in rng.integers(1 << 62, size=2))
         try:
             sensed = sense_scene(scene, cfg.sensing, seed=sense_seed, physics=cfg.scene.physics)
-            candidates = sample_grasp_candidates(
-                sensed.cloud, replace(cfg.candidates, n_samples=cfg.n_samples), seed=candidate_seed
+            candidates, descriptors = describe_grasps(
+                sensed, cfg.candidates, cfg.n_samples, cfg.descriptor, self._dtype, candidate_seed
             )
         except GeometryError:
             return None, "nothing visible or no grasp candidates"
         if len(candidates) == 0:
             return None, "no grasp candidates"
-        grid = (
-            occupancy_grid(sensed.views, sensed.cloud, cfg.descriptor)
-            if cfg.descriptor.unknown_space
-            else None
-        )
-        descriptors = render_descriptors(
-            sensed.cloud, candidates.poses, cfg.descriptor, grid, dtype=self._dtype
-        )
-        _readonly(candidates.poses)
-        _readonly(descriptors)
         if self._zero_image is None:
-            self._zero_image = _readonly(np.zeros(descriptors.shape[1:], descriptors.dtype))
+            self._zero_image = readonly(np.zeros(descriptors.shape[1:], descriptors.dtype))
         after = np.zeros((len(candidates), ACTION_DIM), np.float32)
         after[:, 0] = 1.0
         return (
@@ -382,7 +360,7 @@ class MultiStepEnv:
                 sensed=sensed,
                 candidates=candidates,
                 descriptors=descriptors,
-                grasp_afterstates=_readonly(after),
+                grasp_afterstates=readonly(after),
                 grasp_oracle=GraspOracle(scene, cfg.grasp),
                 place_oracle=PlaceOracle(scene, cfg.place),
                 box_checker=BoxPlaceChecker(scene, cfg.box, cfg.place),
@@ -418,10 +396,10 @@ class MultiStepEnv:
         return (
             _Episode(
                 rng=rng,
-                spot_xy=_readonly(np.asarray(spot, np.float64)),
-                place_ids=_readonly(ids),
-                place_poses=_readonly(poses),
-                place_afterstates=_readonly(after),
+                spot_xy=readonly(np.asarray(spot, np.float64)),
+                place_ids=readonly(ids),
+                place_poses=readonly(poses),
+                place_afterstates=readonly(after),
                 current=current,
             ),
             "",
@@ -483,18 +461,8 @@ class MultiStepEnv:
         # A good temporary place: the object rests where it was released, lowered onto the table
         # (static), or where the simulation left it (physics).
         T = ep.place_poses[index] @ held.T_hand_object
-        if self.config.place_mode == "physics":
-            scene, pc = ep.current.scene, self.config.place
-            model = scene.models[held.object_index]
-            T = simulate_place(
-                scene,
-                held.object_index,
-                T,
-                model.vertices,
-                pc.physics,
-                pc.physics_settle_time_s,
-                pc.on_table_m,
-            ).T_world_object
+        if out.T_world_object_after is not None:  # physics: the oracle already simulated the release
+            T = out.T_world_object_after
         else:
             T = T.copy()
             T[2, 3] -= max(0.0, out.gap_m)
@@ -537,7 +505,7 @@ class MultiStepEnv:
         return {
             "phase": ep.phase,
             "state_image": state_image,
-            "state_vector": _readonly(state),
+            "state_vector": readonly(state),
             "action_images": images,
             "action_vectors": vectors,
             "grasp_poses": cur.candidates.poses,

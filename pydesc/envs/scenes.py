@@ -8,6 +8,7 @@ episode needs as one read-only :class:`SceneData`.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -16,7 +17,14 @@ from numpy.typing import NDArray
 
 from pydesc._core import GeometryError
 from pydesc.envs.config import TwoStepConfig
-from pydesc.geometry import GraspCandidates, occupancy_grid, render_descriptors, sample_grasp_candidates
+from pydesc.geometry import (
+    CandidateConfig,
+    DescriptorConfig,
+    GraspCandidates,
+    occupancy_grid,
+    render_descriptors,
+    sample_grasp_candidates,
+)
 from pydesc.objects.model import ObjectModel
 from pydesc.objects.pools import load_pool, pool_of_seeds
 from pydesc.sim.grasps import GraspOracle
@@ -25,7 +33,7 @@ from pydesc.sim.places import PlaceOracle, free_table_spot, hand_clears_table, t
 from pydesc.sim.scenes import SettledScene, make_clutter_scene, make_isolation_scene
 from pydesc.sim.sensing import SensedScene, sense_scene
 
-__all__ = ["PLACE_SET_SIZE", "SceneData", "build_scene", "resolve_pool"]
+__all__ = ["PLACE_SET_SIZE", "SceneData", "build_scene", "describe_grasps", "readonly", "resolve_pool"]
 
 PLACE_SET_SIZE = 42
 """Poses of the paper's two-step place set before the table filter (2 families × 21 heights)."""
@@ -69,19 +77,42 @@ class SceneData:
     """Memoized place outcomes of this scene."""
 
 
-def resolve_pool(config: TwoStepConfig) -> tuple[ObjectModel, ...]:
-    """The models scenes are drawn from: ``config.pool`` (models or seeds) or the paper pool."""
-    if config.pool is None:
-        return tuple(load_pool(config.category, config.split))
-    items = tuple(config.pool)
+def resolve_pool(
+    category: str, split: str, pool: Sequence[ObjectModel] | Sequence[int] | None
+) -> tuple[ObjectModel, ...]:
+    """The models scenes are drawn from: ``pool`` (models, or generator seeds of ``category``) or,
+    when None, the paper pool ``(category, split)``."""
+    if pool is None:
+        return tuple(load_pool(category, split))
+    items = tuple(pool)
     if all(isinstance(m, ObjectModel) for m in items):
         return tuple(m for m in items if isinstance(m, ObjectModel))
-    return tuple(pool_of_seeds(config.category, [int(s) for s in items if isinstance(s, int | np.integer)]))
+    return tuple(pool_of_seeds(category, [int(s) for s in items if isinstance(s, int | np.integer)]))
 
 
-def _readonly(a: NDArray[Any]) -> NDArray[Any]:
+def readonly(a: NDArray[Any]) -> NDArray[Any]:
+    """``a`` marked read-only (a scene's arrays are shared by its episodes) and returned."""
     a.setflags(write=False)
     return a
+
+
+def describe_grasps(
+    sensed: SensedScene,
+    candidates: CandidateConfig,
+    n_samples: int,
+    descriptor: DescriptorConfig,
+    dtype: type,
+    seed: int,
+) -> tuple[GraspCandidates, NDArray[Any]]:
+    """Grasp candidates sampled on ``sensed`` and their descriptors ``(M, C, R, R)``, both read-only.
+    Raises :class:`pydesc.GeometryError` when the sampler cannot run on the cloud."""
+    found = sample_grasp_candidates(sensed.cloud, replace(candidates, n_samples=n_samples), seed=seed)
+    if len(found) == 0:
+        return found, np.zeros((0, descriptor.channels, descriptor.resolution, descriptor.resolution), dtype)
+    grid = occupancy_grid(sensed.views, sensed.cloud, descriptor) if descriptor.unknown_space else None
+    images = render_descriptors(sensed.cloud, found.poses, descriptor, grid, dtype=dtype)
+    readonly(found.poses)
+    return found, readonly(images)
 
 
 def build_scene(
@@ -109,20 +140,15 @@ def build_scene(
         return None, "simulation error"
     except GeometryError:
         return None, "nothing visible"
-    candidate_config = replace(config.candidates, n_samples=config.samples)
+    dtype = np.uint8 if config.descriptor_dtype == "uint8" else np.float32
     try:
-        candidates = sample_grasp_candidates(sensed.cloud, candidate_config, seed=candidate_seed)
+        candidates, descriptors = describe_grasps(
+            sensed, config.candidates, config.samples, config.descriptor, dtype, candidate_seed
+        )
     except GeometryError:
         return None, "no grasp candidates"
     if len(candidates) == 0:
         return None, "no grasp candidates"
-    grid = (
-        occupancy_grid(sensed.views, sensed.cloud, config.descriptor)
-        if config.descriptor.unknown_space
-        else None
-    )
-    dtype = np.uint8 if config.descriptor_dtype == "uint8" else np.float32
-    descriptors = render_descriptors(sensed.cloud, candidates.poses, config.descriptor, grid, dtype=dtype)
     try:
         spot = free_table_spot(scene, spot_seed, physics=config.scene.physics)
     except ValueError:
@@ -138,8 +164,6 @@ def build_scene(
     place_after[:, 1], place_after[:, 2:] = 1.0, onehots
     grasp_after = np.zeros((len(candidates), 2 + PLACE_SET_SIZE), np.float32)
     grasp_after[:, 0] = 1.0
-    for array in (candidates.poses, descriptors):
-        _readonly(array)
     place_config = replace(config.place, shaped_reward=config.shaped_reward)
     return (
         SceneData(
@@ -150,13 +174,13 @@ def build_scene(
             sensed=sensed,
             candidates=candidates,
             descriptors=descriptors,
-            zero_image=_readonly(np.zeros(descriptors.shape[1:], descriptors.dtype)),
-            grasp_afterstates=_readonly(grasp_after),
-            spot_xy=_readonly(np.asarray(spot, np.float64)),
-            place_ids=_readonly(place_ids),
-            place_poses=_readonly(all_places[keep]),
-            place_onehots=_readonly(onehots),
-            place_afterstates=_readonly(place_after),
+            zero_image=readonly(np.zeros(descriptors.shape[1:], descriptors.dtype)),
+            grasp_afterstates=readonly(grasp_after),
+            spot_xy=readonly(np.asarray(spot, np.float64)),
+            place_ids=readonly(place_ids),
+            place_poses=readonly(all_places[keep]),
+            place_onehots=readonly(onehots),
+            place_afterstates=readonly(place_after),
             grasp_oracle=GraspOracle(scene, config.grasp),
             place_oracle=PlaceOracle(scene, place_config),
         ),

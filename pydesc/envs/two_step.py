@@ -53,10 +53,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from pydesc.envs.config import TwoStepConfig
-from pydesc.envs.scenes import PLACE_SET_SIZE, SceneData, build_scene, resolve_pool
+from pydesc.envs.scenes import PLACE_SET_SIZE, SceneData, build_scene, readonly, resolve_pool
 from pydesc.objects.model import ObjectModel
 from pydesc.sim.grasps import GraspOutcome
 from pydesc.sim.scenes import SettledScene
@@ -117,11 +116,6 @@ def _check_action(action: Any, count: int, what: str) -> int:
     return int(value)
 
 
-def _readonly(a: NDArray[Any]) -> NDArray[Any]:
-    a.setflags(write=False)
-    return a
-
-
 @dataclass
 class _Episode:
     """Mutable state of the running episode."""
@@ -147,7 +141,7 @@ class TwoStepEnv:
     def __init__(self, config: TwoStepConfig | None = None) -> None:
         config = TwoStepConfig() if config is None else config
         self.config = config
-        self.pool: tuple[ObjectModel, ...] = resolve_pool(config)
+        self.pool: tuple[ObjectModel, ...] = resolve_pool(config.category, config.split, config.pool)
         """The objects scenes are drawn from (one category)."""
         self._seed: int | None = None
         self._next_draw = 0
@@ -334,7 +328,7 @@ class TwoStepEnv:
             "phase": episode.phase,
             "action_images": images,
             "action_vectors": vectors,
-            "state_vector": _readonly(state),
+            "state_vector": readonly(state),
             "held_descriptor": held,
             "grasp_descriptors": data.descriptors,
             "grasp_poses": data.candidates.poses,

@@ -232,6 +232,8 @@ class PlaceOutcome:
     mode: str
     collisions: tuple[str, ...] = ()
     """What collided (``"table"``, ``"object:3"``, prefixed ``"hand/"`` for the hand)."""
+    T_world_object_after: NDArray[np.float64] | None = field(default=None, compare=False, repr=False)
+    """``physics`` places that were simulated: the object's ``(4, 4)`` pose after settling."""
 
 
 class PlaceOracle:
@@ -331,11 +333,12 @@ class PlaceOracle:
             cfg.physics_settle_time_s,
             cfg.on_table_m,
         )
+        settled = after.T_world_object
         if not after.on_table:
-            return PlaceOutcome(False, "off table", after.tilt_deg, gap, 0.0, "physics")
+            return PlaceOutcome(False, "off table", after.tilt_deg, gap, 0.0, "physics", (), settled)
         if after.tilt_deg > cfg.max_tilt_deg:
-            return PlaceOutcome(False, "fell over", after.tilt_deg, gap, 0.0, "physics")
-        return PlaceOutcome(True, "ok", after.tilt_deg, gap, self._reward(True, gap), "physics")
+            return PlaceOutcome(False, "fell over", after.tilt_deg, gap, 0.0, "physics", (), settled)
+        return PlaceOutcome(True, "ok", after.tilt_deg, gap, self._reward(True, gap), "physics", (), settled)
 
 
 _ORACLES: weakref.WeakKeyDictionary[SettledScene, dict[PlaceConfig, PlaceOracle]] = (
