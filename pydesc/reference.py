@@ -662,8 +662,15 @@ def _cloud_collides(points: np.ndarray, R: np.ndarray, o: np.ndarray, p: dict) -
     return False
 
 
-def _search_one(q_slab: np.ndarray, p: dict) -> tuple[float, int, float] | None:
-    """§3.5 on slab points (search frame). Returns (beta*, j*, width) or None."""
+def _hand_origin(s: np.ndarray, R: np.ndarray, beta: float, jstar: int, p: dict) -> np.ndarray:
+    """§3.6: palm-centred origin of placement j* at bite beta."""
+    L, Rt = _finger_bounds(p)
+    c = (L[jstar] + float(p["finger_width"]) + Rt[jstar]) / 2.0
+    return s + R @ np.array([beta - float(p["depth"]), c, 0.0])
+
+
+def _search_one(q_slab: np.ndarray, s: np.ndarray, R: np.ndarray, p: dict) -> tuple[float, int, float] | None:
+    """§3.5 on slab points (search frame) of sample s in frame R. Returns (beta*, j*, width) or None."""
     depth, fw = float(p["depth"]), float(p["finger_width"])
     beta0, step = float(p["initial_bite"]), float(p["deepen_step"])
     free = _free_placements(q_slab, beta0, p)
@@ -677,7 +684,7 @@ def _search_one(q_slab: np.ndarray, p: dict) -> tuple[float, int, float] | None:
         bm = beta0 + m * step
         if not bm <= depth + 1e-9:
             break
-        if _free_placements(q_slab, bm, p)[jstar]:
+        if _free_placements(q_slab, bm, p)[jstar] and _table_ok(R, _hand_origin(s, R, bm, jstar, p), p):
             beta = bm
             m += 1
         else:
@@ -737,9 +744,9 @@ def hand_search(
     Interpretation: theta_k = -pi/2 + k*pi/n_orient; search neighbourhood
     ``|p - s|^2 <= search_radius^2``; every comparison follows the document's strictness
     (slab |q_z| < half_height, open finger / closing intervals, width range inclusive,
-    deepen while beta_m <= depth + 1e-9, table corners z > table_z, collision strictly inside
-    in the hand frame ``R^T (p - o)`` over the whole search cloud).  Twins are emitted without
-    re-checking (their boxes are the same sets).
+    deepen while beta_m <= depth + 1e-9 and the hand at beta_m clears the table, table corners
+    z > table_z, collision strictly inside in the hand frame ``R^T (p - o)`` over the whole
+    search cloud).  Twins are emitted without re-checking (their boxes are the same sets).
     """
     p = {**PAPER_HAND_PARAMS, **(params or {})}
     P = _f64(points).reshape(-1, 3)
@@ -747,10 +754,8 @@ def hand_search(
     Fr = _f64(frames).reshape(-1, 3, 3)
     sidx = np.asarray(sample_point_index, dtype=np.int64).reshape(-1)
     n_orient = int(p["n_orientations"])
-    depth, hh = float(p["depth"]), float(p["half_height"])
-    fw = float(p["finger_width"])
+    hh = float(p["half_height"])
     r2 = float(p["search_radius"]) ** 2
-    L, Rt = _finger_bounds(p)
     out: dict[str, list] = {k: [] for k in _empty_hands()}
     for s_pos in range(len(S_pts)):
         s = S_pts[s_pos]
@@ -764,12 +769,11 @@ def hand_search(
             R = B @ (_rot_y(theta) if family == 1 else _rot_z(theta))
             q = (near - s[None, :]) @ R  # R^T (p - s)
             q_slab = q[np.abs(q[:, 2]) < hh]
-            res = _search_one(q_slab, p)
+            res = _search_one(q_slab, s, R, p)
             if res is None:
                 continue
             beta, jstar, width = res
-            c = (L[jstar] + fw + Rt[jstar]) / 2.0
-            o = s + R @ np.array([beta - depth, c, 0.0])
+            o = _hand_origin(s, R, beta, jstar, p)
             if not _table_ok(R, o, p):
                 continue
             if _cloud_collides(P, R, o, p):

@@ -34,3 +34,16 @@ def mug_scene():
     pose = np.eye(4)
     views, cloud = g.observe(meshes, np.stack([pose, np.eye(4)]), sensor=SMALL_SENSOR)
     return meshes, views, cloud
+
+
+@pytest.fixture(scope="session")
+def lying_bottle_scene():
+    """A bottle thinner than the 6 cm fingers lying along world x: a top-down hand across it can
+    only go as deep as the table allows (docs/ALGORITHMS.md §3.5, deepening)."""
+    radius = 0.022
+    v, f = bottle_mesh(height=0.18, radius=radius, segments=24)
+    meshes = _scene((v, f))
+    # Rotate the standing bottle onto its side (its axis along world x), body resting on z = 0.
+    lie = np.array([[0.0, 0.0, 1.0, -0.09], [0.0, 1.0, 0.0, 0.0], [-1.0, 0.0, 0.0, radius], [0, 0, 0, 1]])
+    views, cloud = g.observe(meshes, np.stack([lie, np.eye(4)]), sensor=SMALL_SENSOR)
+    return meshes, views, cloud

@@ -11,9 +11,9 @@ from pydesc import reference as ref
 from pydesc.objects.lathe import table_mesh
 
 
-@pytest.fixture(scope="module", params=["bottle", "mug"])
-def scene(request, bottle_scene, mug_scene):
-    return bottle_scene if request.param == "bottle" else mug_scene
+@pytest.fixture(scope="module", params=["bottle", "mug", "lying-bottle"])
+def scene(request, bottle_scene, mug_scene, lying_bottle_scene):
+    return {"bottle": bottle_scene, "mug": mug_scene, "lying-bottle": lying_bottle_scene}[request.param]
 
 
 def test_ray_cast_matches_reference(bottle_scene):

@@ -160,3 +160,21 @@ def test_points_lie_on_the_surfaces_and_table_is_removed(bottle_scene):
     profile_r = np.interp(on_bottle[:, 2], *zip(*sorted(set(zip(v[:, 2].round(9), ring_r.round(9))))))
     assert (radius <= profile_r.max() + 1e-5).all()
     assert (cloud.points[:, 2] >= 0.002).all()
+
+
+def test_top_hands_across_a_lying_bottle_stop_at_the_table(lying_bottle_scene):
+    # The table is cropped out of the cloud, so the finger slots beside a lying bottle look free
+    # down to the table; deepening must stop there instead of producing a hand that is then
+    # rejected for entering the table. This found no hand along the bottle before the fix.
+    _, _, cloud = lying_bottle_scene
+    cand = g.sample_grasp_candidates(cloud, g.CandidateConfig(n_samples=100), seed=1)
+    approach, axis = cand.poses[:, :3, 0], cand.poses[:, :3, 2]
+    top_along = (approach[:, 2] < -0.95) & (np.abs(axis[:, 0]) > 0.95)
+    assert top_along.sum() >= 2
+    # Fingertips (hand x = depth) of those hands sit above the table, within a few mm of it
+    # for some: they were limited by the table, not by the 6 cm fingers.
+    depth = g.CandidateConfig().hand.depth
+    tips = cand.poses[top_along, :3, 3] + depth * approach[top_along]
+    assert np.all(tips[:, 2] > 0.0)
+    assert np.any(tips[:, 2] < 0.02)
+    assert np.all(cand.bite[top_along] < depth)

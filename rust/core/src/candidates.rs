@@ -390,6 +390,10 @@ fn search_sample(
                 min_x_slots = min_x_slots.min(q[0]);
             }
         }
+        let left_inner = j as f64 * span / (p.n_placements - 1) as f64 - span + h.finger_width;
+        let right_inner = left_inner - h.finger_width + span;
+        let centre = 0.5 * (left_inner + right_inner);
+        let origin_at = |bite: f64| s + r * Vector3::new(bite - h.depth, centre, 0.0);
         let mut bite = p.initial_bite;
         let mut m = 1;
         loop {
@@ -397,13 +401,16 @@ fn search_sample(
             if next > h.depth + 1e-9 || min_x_all < next - h.depth || min_x_slots < next {
                 break;
             }
+            // The table is not in the cloud, so free slots alone would push the fingers into it;
+            // the hand stops where it would touch the table, as a real hand moving in would.
+            if !clears_table(&r, &origin_at(next), p) {
+                break;
+            }
             bite = next;
             m += 1;
         }
         let top = bite;
         let bottom = bite - h.depth;
-        let left_inner = j as f64 * span / (p.n_placements - 1) as f64 - span + h.finger_width;
-        let right_inner = left_inner - h.finger_width + span;
         let mut y_min = f64::INFINITY;
         let mut y_max = f64::NEG_INFINITY;
         for q in &slab {
@@ -419,8 +426,7 @@ fn search_sample(
         if width < p.min_width || width > p.max_width {
             continue;
         }
-        let centre = 0.5 * (left_inner + right_inner);
-        let origin = s + r * Vector3::new(bottom, centre, 0.0);
+        let origin = origin_at(bite);
         if !clears_table(&r, &origin, p) {
             continue;
         }
