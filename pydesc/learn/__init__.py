@@ -1,0 +1,1 @@
+"""Learning: the paper's Q-networks, batch Sarsa, replay memory, rollouts and runs (DESIGN.md §6)."""
