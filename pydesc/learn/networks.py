@@ -78,6 +78,9 @@ class ImageBranch(nn.Module):
                 f"{self.resolution}), got {tuple(images.shape)}"
             )
         x = images.float() / 255.0 if images.dtype == torch.uint8 else images.float()
+        if self.conv1.weight.is_contiguous(memory_format=torch.channels_last):
+            # NHWC activations to match channels-last weights (oneDNN's fast path on CPU).
+            x = x.contiguous(memory_format=torch.channels_last)
         # No ReLU after the convolutions: the authors' Caffe net pools the raw responses (LeNet).
         x = self.pool(self.conv1(x))
         x = self.pool(self.conv2(x))
@@ -146,7 +149,10 @@ class MultiStepQNet(nn.Module):
         action_vectors: torch.Tensor,
     ) -> torch.Tensor:
         """Features (N, 100) ×2 and vectors (N, state_dim), (N, action_dim) → (N,) Q-values."""
-        for name, v, d in (("state", state_vectors, self.state_dim), ("action", action_vectors, self.action_dim)):
+        for name, v, d in (
+            ("state", state_vectors, self.state_dim),
+            ("action", action_vectors, self.action_dim),
+        ):
             if v.ndim != 2 or v.shape[1] != d:
                 raise ValueError(f"invalid {name} vector batch: expected (N, {d}), got {tuple(v.shape)}")
         x = torch.cat([state_features, state_vectors.float(), action_features, action_vectors.float()], dim=1)

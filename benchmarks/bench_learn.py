@@ -1,0 +1,158 @@
+"""Learning benchmarks (issue 5): SGD steps per second per variant, Q inference per 1000
+candidates, episodes per second with 1 and 2 rollout workers, replay memory per 10k transitions,
+and wall-clock per round of the `paper` and `fast` presets.
+
+Every speed is reported with its baseline from the same run (the paper's optimizer in fp32,
+torch's default layout and thread count). Run: `python benchmarks/bench_learn.py [--quick]`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import tempfile
+import time
+
+import numpy as np
+import torch
+
+from pydesc.learn.networks import TwoStepQNet
+
+
+def _batch(n: int, seed: int = 0) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    g = torch.Generator().manual_seed(seed)
+    images = torch.randint(0, 256, (n, 12, 60, 60), dtype=torch.uint8, generator=g)
+    vectors = torch.zeros(n, 44)
+    vectors[:, 0] = 1.0
+    return images, vectors, torch.rand(n, generator=g)
+
+
+def sgd_rate(optimizer: str, channels_last: bool, bf16: bool, threads: int, steps: int) -> float:
+    torch.set_num_threads(threads)
+    torch.manual_seed(0)
+    net = TwoStepQNet()
+    if channels_last:
+        net = net.to(memory_format=torch.channels_last)
+    if optimizer == "adam":
+        opt: torch.optim.Optimizer = torch.optim.Adam(net.parameters(), lr=1e-3)
+    else:
+        opt = torch.optim.SGD(net.parameters(), lr=2.5e-4, momentum=0.9, weight_decay=5e-4)
+    x, v, y = _batch(32)
+
+    def step() -> None:
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+            q = net(x, v)
+        loss = torch.mean((q.float() - y) ** 2)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+
+    for _ in range(3):
+        step()
+    t = time.perf_counter()
+    for _ in range(steps):
+        step()
+    return steps / (time.perf_counter() - t)
+
+
+def inference_s_per_1000(channels_last: bool, bf16: bool, threads: int) -> float:
+    torch.set_num_threads(threads)
+    net = TwoStepQNet().eval()
+    if channels_last:
+        net = net.to(memory_format=torch.channels_last)
+    x, _, _ = _batch(256)
+    with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+        net.image_features(x[:16])
+        t = time.perf_counter()
+        for _ in range(4):
+            net.image_features(x)
+    return (time.perf_counter() - t) / (4 * 256) * 1000
+
+
+def episodes_rate(workers: int, scenes: int) -> tuple[float, int]:
+    from pydesc.learn.config import preset
+    from pydesc.learn.episodes import UnitSpec
+    from pydesc.learn.rollouts import LocalRollouts
+    from pydesc.learn.sarsa import Trainer, build_network, unit_seed
+
+    cfg = preset("fast")
+    with tempfile.TemporaryDirectory() as d:
+        env_json = Trainer(cfg, d, progress=False).env_json
+    net = build_network(cfg)
+    specs = [UnitSpec(cfg.env_id, env_json, unit_seed(0, 0, u), 20, 0.5, "bench") for u in range(scenes)]
+    with LocalRollouts(workers) as pool:
+        pool.run(specs[:workers], net)  # warm the workers (imports, pools, object cache)
+        t = time.perf_counter()
+        out = pool.run(specs, net)
+        dt = time.perf_counter() - t
+    return sum(len(r.episodes) for r in out) / dt, sum(len(r.episodes) for r in out)
+
+
+def replay_mb_per_10k() -> float:
+    from pydesc.learn.replay import ReplayMemory
+
+    rng = np.random.default_rng(0)
+    mem = ReplayMemory(10_000, 1, 44, (12, 60, 60))
+    img = np.zeros((12, 60, 60), np.uint8)
+    for _ in range(5000):  # a two-step episode: two transitions sharing one descriptor
+        slot = mem.images.add(rng.integers(0, 256, img.shape, dtype=np.uint8))
+        v = np.zeros(44, np.float32)
+        mem.add(np.array([slot]), v, 0.0, False, np.array([slot]), v)
+        mem.add(np.array([slot]), v, 1.0, True, None, None)
+    used = int(np.count_nonzero(mem.images.refs)) * img.nbytes
+    arrays = mem.nbytes - mem.images.nbytes
+    return (used + arrays) / 2**20
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="fewer steps (CI smoke)")
+    args = parser.parse_args()
+    steps = 5 if args.quick else 40
+    default_threads = torch.get_num_threads()
+    print(
+        f"machine: {platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}, "
+        f"default threads {default_threads}"
+    )
+    print("\n## SGD steps per second, batch 32, two-step network (12×60×60 + 44)\n")
+    print("| variant | threads | steps/s | vs baseline |\n|---|---|---|---|")
+    base = sgd_rate("sgd", False, False, default_threads, steps)
+    print(f"| baseline: paper SGD+momentum, fp32, NCHW | {default_threads} | {base:.2f} | 1.00x |")
+    for name, opt, cl, bf, th in [
+        ("paper SGD, fp32, NCHW", "sgd", False, False, 1),
+        ("Adam, fp32, NCHW", "adam", False, False, default_threads),
+        ("paper SGD, fp32, channels-last", "sgd", True, False, default_threads),
+        ("paper SGD, bf16 autocast, NCHW", "sgd", False, True, default_threads),
+        ("paper SGD, bf16 autocast, channels-last", "sgd", True, True, default_threads),
+    ]:
+        r = sgd_rate(opt, cl, bf, th, steps)
+        print(f"| {name} | {th} | {r:.2f} | {r / base:.2f}x |")
+    print("\n## Q inference (image features), seconds per 1000 candidates\n")
+    print("| variant | threads | s / 1000 | vs baseline |\n|---|---|---|---|")
+    ib = inference_s_per_1000(False, False, 1)
+    print(f"| baseline: fp32, NCHW | 1 | {ib:.2f} | 1.00x |")
+    for name, cl, bf, th in [
+        ("fp32, NCHW", False, False, default_threads),
+        ("fp32, channels-last", True, False, 1),
+        ("bf16 autocast, NCHW", False, True, 1),
+        ("bf16 autocast, channels-last", True, True, 1),
+    ]:
+        r = inference_s_per_1000(cl, bf, th)
+        print(f"| {name} | {th} | {r:.2f} | {ib / r:.2f}x faster |")
+    torch.set_num_threads(default_threads)
+    print(
+        f"\n## Replay memory: {replay_mb_per_10k():.0f} MB per 10k two-step transitions (uint8 descriptors, "
+        "one per episode, shared by its two transitions)"
+    )
+    scenes = 2 if args.quick else 6
+    print(f"\n## Episode collection, two-step isolation bottles, ε = 0.5, {scenes} scenes × 20 episodes\n")
+    print("| workers | episodes/s | vs 1 worker |\n|---|---|---|")
+    one, n = episodes_rate(1, scenes)
+    print(f"| 1 (baseline, in-process) | {one:.1f} | 1.00x |")
+    two, _ = episodes_rate(2, scenes)
+    print(f"| 2 (spawned processes) | {two:.1f} | {two / one:.2f}x |")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,271 @@
+"""Training configuration: one frozen dataclass, JSON round trip, presets (DESIGN.md §6, issue 5).
+
+``TrainConfig`` holds *everything* a run needs: the environment (id and the config fields it
+overrides), the Sarsa schedule, the optimizer and the rollout backend. It is written to a run's
+``config.json`` and read back on ``--resume``; unknown keys and impossible values are rejected with
+a message naming the key.
+
+Presets (:data:`PRESETS`):
+
+* ``paper`` — every value of the paper: 70 rounds (150 multi-step) of 50 scenes × 20 episodes,
+  25k replay (50k multi-step), 5000 SGD steps of batch 32, lr 2.5e-4 halved every 1000 steps and
+  reset each round, momentum 0.9, weight decay 5e-4, ε 1.0 → 0.10 by 0.05 per round (0.05
+  multi-step) and 0 for the last 5 rounds, γ 1 (0.98 multi-step).
+* ``fast`` — for this 2-core CPU (chosen by measurement, see BENCHMARKS.md "Learning"): fewer,
+  shorter rounds and Adam instead of SGD with momentum, which reaches the same loss in far fewer
+  steps on this small network.
+* ``tiny`` — a CI smoke budget (minutes).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+__all__ = ["PRESETS", "ConfigError", "TrainConfig", "preset"]
+
+ENV_IDS = ("two-step-isolation", "two-step-clutter", "multi-step-isolation")
+OPTIMIZERS = ("sgd", "adam")
+BACKENDS = ("local", "ray")
+
+# Environment config fields a run may set (all JSON values); others keep the env's defaults.
+ENV_OVERRIDE_KEYS = frozenset(
+    {"category", "split", "grasp_mode", "place_mode", "n_samples", "shaped_reward", "max_actions"}
+)
+
+
+class ConfigError(ValueError):
+    """A training configuration that cannot be used (unknown key, impossible value)."""
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """A batch-Sarsa training run; defaults are the paper's two-step values."""
+
+    env_id: str = "two-step-isolation"
+    env: dict[str, Any] = field(default_factory=lambda: {"category": "bottle"})
+    """Environment config overrides (keys in ENV_OVERRIDE_KEYS), e.g. category, grasp/place mode."""
+    descriptor_volume: str = "standard"
+    """``standard`` or ``large`` (the paper's LV variant)."""
+    unknown_space: bool = False
+    """Ours: 15-channel descriptors with unknown space."""
+    object_seeds: tuple[int, int] | None = None
+    """Train on generator seeds ``(start, count)`` instead of the paper's train pool."""
+    rounds: int = 70
+    scenes_per_round: int = 50
+    episodes_per_scene: int = 20
+    replay_size: int = 25_000
+    sgd_steps: int = 5000
+    batch_size: int = 32
+    optimizer: str = "sgd"
+    lr: float = 2.5e-4
+    lr_halving_steps: int = 1000
+    """The learning rate is halved every this many steps and reset at each round's start."""
+    momentum: float = 0.9
+    weight_decay: float = 5e-4
+    gamma: float = 1.0
+    eps_start: float = 1.0
+    eps_step: float = 0.05
+    eps_min: float = 0.10
+    greedy_last_rounds: int = 5
+    """ε = 0 for this many final rounds."""
+    probe_episodes: int = 20
+    """Greedy episodes on fixed probe scenes (train pool) after each round, for the learning curve."""
+    seed: int = 0
+    workers: int = 1
+    """Rollout processes (1 = in the training process)."""
+    backend: str = "local"
+    ray_address: str | None = None
+    torch_threads: int = 0
+    """Threads for SGD and labelling; 0 = torch's default (all cores)."""
+
+    def __post_init__(self) -> None:
+        def positive(name: str) -> None:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ConfigError(f"invalid config `{name}`: expected a positive integer, got {v!r}")
+
+        def fraction(name: str) -> None:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not 0.0 <= v <= 1.0:
+                raise ConfigError(f"invalid config `{name}`: expected a number in [0, 1], got {v!r}")
+
+        if self.env_id not in ENV_IDS:
+            raise ConfigError(f"invalid config `env_id`: {self.env_id!r}; expected one of {list(ENV_IDS)}")
+        if not isinstance(self.env, dict):
+            raise ConfigError(f"invalid config `env`: expected a mapping, got {type(self.env).__name__}")
+        unknown = set(self.env) - ENV_OVERRIDE_KEYS
+        if unknown:
+            raise ConfigError(
+                f"invalid config `env`: unknown keys {sorted(unknown)}; known: {sorted(ENV_OVERRIDE_KEYS)}"
+            )
+        if "max_actions" in self.env and not self.multi_step:
+            raise ConfigError("invalid config `env.max_actions`: only the multi-step environment has it")
+        if self.descriptor_volume not in ("standard", "large"):
+            raise ConfigError(
+                f"invalid config `descriptor_volume`: {self.descriptor_volume!r}; want standard or large"
+            )
+        for name in ("rounds", "scenes_per_round", "episodes_per_scene", "replay_size", "sgd_steps"):
+            positive(name)
+        for name in ("batch_size", "lr_halving_steps", "workers"):
+            positive(name)
+        if self.optimizer not in OPTIMIZERS:
+            raise ConfigError(f"invalid config `optimizer`: {self.optimizer!r}; want one of {OPTIMIZERS}")
+        if self.backend not in BACKENDS:
+            raise ConfigError(f"invalid config `backend`: {self.backend!r}; want one of {BACKENDS}")
+        if self.backend == "ray" and not self.ray_address:
+            raise ConfigError("invalid config `ray_address`: the ray backend needs a cluster address")
+        for name in ("lr", "weight_decay"):
+            v = getattr(self, name)
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, int | float)
+                or not v >= 0
+                or v != v
+                or v == float("inf")
+            ):
+                raise ConfigError(f"invalid config `{name}`: expected a finite number >= 0, got {v!r}")
+        if not self.lr > 0:
+            raise ConfigError(f"invalid config `lr`: must be > 0, got {self.lr!r}")
+        for name in ("momentum", "gamma", "eps_start", "eps_step", "eps_min"):
+            fraction(name)
+        if self.eps_min > self.eps_start:
+            raise ConfigError(f"invalid config: eps_min {self.eps_min} > eps_start {self.eps_start}")
+        if isinstance(self.greedy_last_rounds, bool) or not 0 <= self.greedy_last_rounds <= self.rounds:
+            raise ConfigError(
+                f"invalid config `greedy_last_rounds`: expected 0..rounds ({self.rounds}), "
+                f"got {self.greedy_last_rounds!r}"
+            )
+        if isinstance(self.probe_episodes, bool) or self.probe_episodes < 0:
+            raise ConfigError(f"invalid config `probe_episodes`: expected >= 0, got {self.probe_episodes!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ConfigError(f"invalid config `seed`: expected a non-negative integer, got {self.seed!r}")
+        if isinstance(self.torch_threads, bool) or self.torch_threads < 0:
+            raise ConfigError(f"invalid config `torch_threads`: expected >= 0, got {self.torch_threads!r}")
+        if self.object_seeds is not None:
+            seeds = tuple(self.object_seeds)
+            if len(seeds) != 2 or any(isinstance(s, bool) or not isinstance(s, int) for s in seeds):
+                raise ConfigError(f"invalid config `object_seeds`: expected [start, count], got {seeds!r}")
+            if seeds[0] < 0 or seeds[1] < 1:
+                raise ConfigError(f"invalid config `object_seeds`: need start >= 0, count >= 1, got {seeds}")
+            object.__setattr__(self, "object_seeds", seeds)
+        object.__setattr__(self, "env", dict(self.env))
+
+    @property
+    def multi_step(self) -> bool:
+        return self.env_id.startswith("multi-step")
+
+    @property
+    def channels(self) -> int:
+        return 15 if self.unknown_space else 12
+
+    def epsilon(self, round_index: int) -> float:
+        """ε of round ``round_index`` (0-based): linear decay to the floor, 0 in the last rounds."""
+        if round_index >= self.rounds - self.greedy_last_rounds:
+            return 0.0
+        return max(self.eps_min, self.eps_start - self.eps_step * round_index)
+
+    def replace(self, **changes: Any) -> TrainConfig:
+        return dataclasses.replace(self, **changes)
+
+    # ------------------------------------------------------------------ JSON
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["object_seeds"] = None if self.object_seeds is None else list(self.object_seeds)
+        return d
+
+    @classmethod
+    def from_dict(cls, data: Any) -> TrainConfig:
+        if not isinstance(data, dict):
+            raise ConfigError(f"invalid config: expected a JSON object, got {type(data).__name__}")
+        known = {f.name for f in fields(cls)}
+        unknown = set(data) - known
+        if unknown:
+            raise ConfigError(f"invalid config: unknown keys {sorted(unknown)}; known: {sorted(known)}")
+        data = dict(data)
+        if data.get("object_seeds") is not None:
+            data["object_seeds"] = tuple(data["object_seeds"])
+        try:
+            return cls(**data)
+        except TypeError as exc:
+            raise ConfigError(f"invalid config: {exc}") from None
+
+    @classmethod
+    def load(cls, path: str | Path) -> TrainConfig:
+        path = Path(path)
+        try:
+            data = json.loads(path.read_text())
+        except FileNotFoundError:
+            raise ConfigError(f"config file {path} does not exist") from None
+        except json.JSONDecodeError as exc:
+            raise ConfigError(f"config file {path} is not valid JSON: {exc}") from None
+        return cls.from_dict(data)
+
+    def env_overrides(self) -> dict[str, Any]:
+        """Keyword overrides for :func:`pydesc.envs.make` (descriptor and pool included)."""
+        from pydesc.geometry import DescriptorConfig
+
+        out: dict[str, Any] = dict(self.env)
+        out["descriptor"] = DescriptorConfig(volume=self.descriptor_volume, unknown_space=self.unknown_space)  # type: ignore[arg-type]
+        if self.object_seeds is not None:
+            start, count = self.object_seeds
+            out["pool"] = tuple(range(start, start + count))
+        return out
+
+
+_MULTI_STEP_PAPER = {"rounds": 150, "gamma": 0.98, "replay_size": 50_000, "eps_min": 0.05}
+
+PRESETS: dict[str, dict[str, Any]] = {
+    "paper": {},
+    # Measured on the 2-core VM (BENCHMARKS.md "Learning"): SGD at batch 32 runs ~6 steps/s, so the
+    # paper's 5000 steps cost ~14 min per round; Adam at 1e-3 reaches the paper-optimizer's loss
+    # in a fraction of the steps on this network.
+    "fast": {
+        "rounds": 12,
+        "scenes_per_round": 25,
+        "episodes_per_scene": 20,
+        "replay_size": 10_000,
+        "sgd_steps": 400,
+        "optimizer": "adam",
+        "lr": 1e-3,
+        "lr_halving_steps": 200,
+        "weight_decay": 0.0,
+        "eps_step": 0.1,
+        "eps_min": 0.1,
+        "greedy_last_rounds": 2,
+        "probe_episodes": 20,
+    },
+    "tiny": {
+        "rounds": 3,
+        "scenes_per_round": 4,
+        "episodes_per_scene": 10,
+        "replay_size": 2000,
+        "sgd_steps": 40,
+        "optimizer": "adam",
+        "lr": 1e-3,
+        "lr_halving_steps": 1000,
+        "weight_decay": 0.0,
+        "eps_step": 0.5,
+        "eps_min": 0.0,
+        "greedy_last_rounds": 1,
+        "probe_episodes": 4,
+    },
+}
+
+
+def preset(name: str, env_id: str = "two-step-isolation", **changes: Any) -> TrainConfig:
+    """The preset ``name`` for ``env_id`` (multi-step gets the paper's multi-step values under
+    ``paper``), then ``changes``."""
+    if name not in PRESETS:
+        raise ConfigError(f"unknown preset {name!r}; expected one of {list(PRESETS)}")
+    values: dict[str, Any] = {"env_id": env_id}
+    if env_id.startswith("multi-step"):
+        values["env"] = {"category": "mug"}
+        if name == "paper":
+            values.update(_MULTI_STEP_PAPER)
+    values.update(PRESETS[name])
+    values.update(changes)
+    return TrainConfig(**values)

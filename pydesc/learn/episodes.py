@@ -1,0 +1,201 @@
+"""Episode collection: one *unit* = one scene's episodes, reproducible from its seed alone.
+
+A unit is what a rollout worker runs (:mod:`pydesc.learn.rollouts`): it builds (or reuses) the
+environment, resets it with the unit's seed — so the scene, its cloud, candidates and every
+outcome depend on that seed only — and runs ``episodes`` ε-greedy episodes with a fixed network
+(two-step: on the same scene, as the paper reuses it 20 times; multi-step: a fresh scene per
+episode). The ε-greedy draws come from ``numpy.random.default_rng(unit_seed)``. Torch runs with one
+thread inside a unit, so whichever process runs it, and however many there are, the same unit gives
+bit-identical episodes.
+
+What comes back is compact: the descriptors of the grasps actually chosen (uint8, each once), and
+per episode the chosen inputs ``(image keys, vector)`` with their rewards. The trainer turns
+those into Sarsa transitions.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+
+from pydesc.envs import make
+from pydesc.envs.two_step import PHASE_GRASP
+from pydesc.learn.networks import MultiStepQNet, TwoStepQNet
+from pydesc.learn.policy import QScorer
+
+__all__ = ["EpisodeRecord", "UnitResult", "UnitSpec", "run_unit", "single_thread"]
+
+ZERO_KEY = -1
+
+
+@dataclass(frozen=True)
+class UnitSpec:
+    """Everything a worker needs for one unit (plain values: it is pickled to other processes)."""
+
+    env_id: str
+    env_json: str
+    """The environment overrides as JSON (``TrainConfig.env`` + descriptor + pool, see ``env_kwargs``)."""
+    unit_seed: int
+    episodes: int
+    epsilon: float
+    weights_key: str = ""
+    """Identifies the network version (the worker reloads its copy when this changes)."""
+
+
+@dataclass
+class EpisodeRecord:
+    """One episode: the chosen inputs and rewards, and what happened."""
+
+    image_keys: list[tuple[int, ...]] = field(default_factory=list)
+    vectors: list[NDArray[np.float32]] = field(default_factory=list)
+    rewards: list[float] = field(default_factory=list)
+    success: bool = False
+    reason: str = ""
+    discarded: bool = False
+    temporary_places: int = 0
+    object_ids: tuple[str, ...] = ()
+
+
+@dataclass
+class UnitResult:
+    spec: UnitSpec
+    images: dict[int, NDArray[np.uint8]]
+    episodes: list[EpisodeRecord]
+    skipped_scenes: int = 0
+
+
+def env_kwargs(env_json: str) -> dict[str, Any]:
+    """Environment overrides from :attr:`UnitSpec.env_json` (descriptor and pool rebuilt)."""
+    from pydesc.geometry import DescriptorConfig
+
+    data = json.loads(env_json)
+    out = dict(data.get("env", {}))
+    out["descriptor"] = DescriptorConfig(**data.get("descriptor", {}))
+    if data.get("pool_seeds") is not None:
+        out["pool"] = tuple(data["pool_seeds"])
+    return out
+
+
+@contextlib.contextmanager
+def single_thread() -> Iterator[None]:
+    """Torch with one intra-op thread: batched CPU kernels then reduce in a fixed order, so the
+    same unit gives identical numbers in any process."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+
+
+_ENVS: dict[tuple[str, str, int], Any] = {}
+
+
+def _env(spec: UnitSpec) -> Any:
+    two_step = not spec.env_id.startswith("multi-step")
+    key = (spec.env_id, spec.env_json, spec.episodes if two_step else 0)
+    if key not in _ENVS:
+        kwargs = env_kwargs(spec.env_json)
+        if two_step:
+            kwargs["episodes_per_scene"] = spec.episodes
+        _ENVS.clear()  # one environment per worker is plenty; keep memory flat
+        _ENVS[key] = make(spec.env_id, **kwargs)
+    return _ENVS[key]
+
+
+def _maybe_crash_for_test(spec: UnitSpec) -> None:
+    """Fault injection for the worker-restart test: kill this process once for one unit."""
+    target, marker = os.environ.get("PYDESC_TEST_CRASH_UNIT"), os.environ.get("PYDESC_TEST_CRASH_MARKER")
+    if target and marker and int(target) == spec.unit_seed and not os.path.exists(marker):
+        with open(marker, "w") as f:
+            f.write(str(os.getpid()))
+        os._exit(17)
+
+
+def run_unit(spec: UnitSpec, net: TwoStepQNet | MultiStepQNet | None, in_worker: bool = False) -> UnitResult:
+    """Run one unit with ``net`` (``None`` only when ``epsilon == 1``: every choice is random)."""
+    if in_worker:
+        _maybe_crash_for_test(spec)
+    if net is None and spec.epsilon < 1.0:
+        raise ValueError("run_unit: a network is needed unless epsilon == 1")
+    env = _env(spec)
+    multi = spec.env_id.startswith("multi-step")
+    rng = np.random.default_rng(spec.unit_seed)
+    scorer = None if net is None else QScorer(net)
+    images: dict[int, NDArray[np.uint8]] = {}
+    key_of: dict[tuple[int, int], int] = {}  # (candidate-set id, grasp index) → image key
+    # Candidate-set ids must stay unique during the unit: keep every set we keyed alive.
+    alive: list[Any] = []
+    episodes: list[EpisodeRecord] = []
+    skipped = 0
+    with single_thread():
+        for e in range(spec.episodes):
+            obs, info = env.reset(seed=spec.unit_seed) if e == 0 else env.reset()
+            skipped += int(info.get("skipped_scenes", 0))
+            episodes.append(_episode(env, obs, info, spec.epsilon, rng, scorer, multi, images, key_of, alive))
+    return UnitResult(spec, images, episodes, skipped)
+
+
+def _image_key(obs: dict[str, Any], index: int, images: dict, key_of: dict) -> int:
+    """Key of candidate ``index``'s descriptor, stored once per (candidate set, index)."""
+    cset = id(obs["grasp_poses"])
+    k = key_of.get((cset, index))
+    if k is None:
+        k = len(images)
+        key_of[(cset, index)] = k
+        images[k] = np.array(obs["action_images"][index], dtype=np.uint8)
+    return k
+
+
+def _episode(env, obs, info, epsilon, rng, scorer, multi, images, key_of, alive) -> EpisodeRecord:  # noqa: PLR0913
+    rec = EpisodeRecord(object_ids=tuple(info.get("object_ids", ())))
+    held_key = ZERO_KEY
+    while True:
+        n = len(obs["action_vectors"])
+        if rng.random() < epsilon:
+            a = int(rng.integers(n))
+        else:
+            assert scorer is not None
+            a = int(np.argmax(scorer.q_values(obs)))
+        grasp_phase = obs["phase"] == PHASE_GRASP
+        vec = np.asarray(obs["action_vectors"][a], np.float32)
+        if grasp_phase:
+            alive.append(obs["grasp_poses"])
+            key = _image_key(obs, a, images, key_of)
+        if multi:
+            action_key = key if grasp_phase else ZERO_KEY
+            rec.image_keys.append((held_key, action_key))
+            rec.vectors.append(np.concatenate([np.asarray(obs["state_vector"], np.float32), vec]))
+        else:
+            # Afterstate: the chosen grasp's descriptor, or the held one for a place.
+            rec.image_keys.append((key if grasp_phase else held_key,))
+            rec.vectors.append(vec)
+        obs, reward, terminated, truncated, info = env.step(a)
+        rec.rewards.append(float(reward))
+        if grasp_phase and info.get("grasp_success"):
+            held_key = key
+        if info.get("action_kind") == "place" and not terminated:
+            rec.temporary_places += 1
+        if terminated or truncated:
+            rec.success = bool(info.get("is_success", False))
+            rec.discarded = bool(info.get("discarded", False))
+            rec.reason = _reason(info, truncated)
+            return rec
+
+
+def _reason(info: dict[str, Any], truncated: bool) -> str:
+    if truncated:
+        return "out of steps"
+    if info.get("no_grasps"):
+        return "no grasp found"
+    if info.get("action_kind") == "grasp" and not info.get("grasp_success", False):
+        return "grasp failed"
+    return str(info.get("place_reason", "ok"))

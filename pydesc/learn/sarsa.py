@@ -1,0 +1,445 @@
+"""Batch Sarsa (Algorithm 1 of the paper, DESIGN.md §6) with runs that survive faults.
+
+One round:
+
+1. **collect** ``scenes_per_round`` units of ``episodes_per_scene`` ε-greedy episodes with the
+   current network (fixed during the round; :mod:`pydesc.learn.episodes`, :mod:`~.rollouts`);
+2. append their transitions to the FIFO replay (the newest ``replay_size`` are kept);
+3. **label** every stored transition with ``r + γ·Q(x′)`` (Sarsa: ``x′`` is the input actually
+   chosen next) using the network *as it was before this round's SGD*, or ``r`` if terminal;
+4. **SGD**: ``sgd_steps`` steps of batch ``batch_size`` on the squared error, the learning rate
+   reset at the round's start and halved every ``lr_halving_steps`` steps;
+5. a greedy **probe** on fixed training scenes, for the learning curve;
+6. **checkpoint** atomically (network, optimizer, replay, metrics, round index), then rewrite
+   ``metrics.jsonl`` and ``learning_curve.png``.
+
+Every random choice of round ``r`` is derived from ``(seed, r)`` — unit seeds, ε-draws and SGD
+batches — and the network starts from ``torch.manual_seed(seed)``; so a run killed at any point
+and resumed from its last checkpoint ends with exactly the weights of an uninterrupted run (the
+round in progress is redone from its start).
+
+A run folder holds ``config.json``, ``metrics.jsonl`` (one JSON object per finished round),
+``checkpoint.pt`` (the latest finished round), ``learning_curve.png`` and, at the end,
+``weights.pt`` (the trained network for ``pydesc eval`` / ``pydesc plan``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+from pydesc.learn.config import ConfigError, TrainConfig
+from pydesc.learn.episodes import UnitResult, UnitSpec
+from pydesc.learn.networks import MultiStepQNet, TwoStepQNet
+from pydesc.learn.policy import image_features
+from pydesc.learn.replay import ReplayMemory
+from pydesc.learn.rollouts import make_rollouts
+
+__all__ = ["CheckpointError", "RunError", "Trainer", "TrainSummary", "build_network", "unit_seed"]
+
+CHECKPOINT_FORMAT = 1
+LABEL_CHUNK = 1024
+
+
+class RunError(RuntimeError):
+    """A run folder that cannot be started or resumed as asked."""
+
+
+class CheckpointError(RunError):
+    """A checkpoint that is missing, truncated, corrupt or from another run."""
+
+
+def unit_seed(seed: int, round_index: int, unit: int, stream: int = 0) -> int:
+    """Seed of unit ``unit`` of round ``round_index`` (stream 0 training, 1 probe)."""
+    return int(np.random.SeedSequence([seed, stream, round_index, unit]).generate_state(1, np.uint64)[0] >> 1)
+
+
+def build_network(config: TrainConfig) -> TwoStepQNet | MultiStepQNet:
+    """The network of ``config``'s task, initialised from ``torch.manual_seed(config.seed)``."""
+    from pydesc.envs.multi_step import ACTION_DIM, STATE_DIM
+    from pydesc.envs.two_step import AFTERSTATE_DIM
+
+    torch.manual_seed(config.seed)
+    if config.multi_step:
+        return MultiStepQNet(config.channels, STATE_DIM, ACTION_DIM)
+    return TwoStepQNet(config.channels, AFTERSTATE_DIM)
+
+
+def _atomic_write_bytes(path: Path, write) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as f:
+        write(f)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def _atomic_write_text(path: Path, text: str) -> None:
+    _atomic_write_bytes(path, lambda f: f.write(text.encode()))
+
+
+@dataclass
+class TrainSummary:
+    run_dir: Path
+    rounds_done: int
+    metrics: list[dict[str, Any]]
+    weights_path: Path
+
+
+class Trainer:
+    """A batch-Sarsa run in ``run_dir`` (created, or resumed with ``resume=True``)."""
+
+    def __init__(
+        self, config: TrainConfig, run_dir: str | Path, *, resume: bool = False, progress: bool = True
+    ) -> None:
+        self.run_dir = Path(run_dir)
+        self.progress = progress
+        self.config = config
+        self.net = build_network(config)
+        self.multi = config.multi_step
+        self.optimizer = self._make_optimizer()
+        self.replay = self._make_replay()
+        self.metrics: list[dict[str, Any]] = []
+        self.round = 0
+        if resume:
+            self._resume()
+        else:
+            self._start()
+        self.env_json = self._env_json()
+
+    # ------------------------------------------------------------------ setup
+    def _make_optimizer(self) -> torch.optim.Optimizer:
+        c = self.config
+        if c.optimizer == "adam":
+            return torch.optim.Adam(self.net.parameters(), lr=c.lr, weight_decay=c.weight_decay)
+        return torch.optim.SGD(
+            self.net.parameters(), lr=c.lr, momentum=c.momentum, weight_decay=c.weight_decay
+        )
+
+    def _make_replay(self) -> ReplayMemory:
+        c = self.config
+        n_images = 2 if self.multi else 1
+        if self.multi:
+            assert isinstance(self.net, MultiStepQNet)
+            dim = self.net.state_dim + self.net.action_dim
+        else:
+            assert isinstance(self.net, TwoStepQNet)
+            dim = self.net.vector_dim
+        return ReplayMemory(c.replay_size, n_images, dim, (c.channels, 60, 60))
+
+    def _env_json(self) -> str:
+        c = self.config
+        return json.dumps(
+            {
+                "env": c.env,
+                "descriptor": {"volume": c.descriptor_volume, "unknown_space": c.unknown_space},
+                "pool_seeds": None
+                if c.object_seeds is None
+                else list(range(c.object_seeds[0], c.object_seeds[0] + c.object_seeds[1])),
+            },
+            sort_keys=True,
+        )
+
+    def _start(self) -> None:
+        if (self.run_dir / "checkpoint.pt").exists() or (self.run_dir / "metrics.jsonl").exists():
+            raise RunError(
+                f"run folder {self.run_dir} already holds a run; pass --resume to continue it "
+                "or choose another folder"
+            )
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        _atomic_write_text(self.run_dir / "config.json", json.dumps(self.config.to_dict(), indent=2) + "\n")
+
+    def _resume(self) -> None:
+        path = self.run_dir / "checkpoint.pt"
+        cfg_path = self.run_dir / "config.json"
+        if not cfg_path.exists():
+            raise RunError(f"cannot resume: {cfg_path} does not exist (not a run folder?)")
+        on_disk = TrainConfig.load(cfg_path)
+        if on_disk != self.config:
+            raise RunError(f"cannot resume: the configuration differs from the run's {cfg_path}")
+        if not path.exists():
+            return  # killed before the first round finished: start at round 0
+        try:
+            ck = torch.load(path, weights_only=True)
+        except Exception as exc:  # truncated zip, bad pickle, ...: name the file, not the internals
+            raise CheckpointError(
+                f"checkpoint {path} is unreadable ({type(exc).__name__}: {str(exc)[:200]}); "
+                "it is corrupt or truncated — delete it to restart the run from round 0"
+            ) from None
+        if not isinstance(ck, dict) or ck.get("format") != CHECKPOINT_FORMAT:
+            raise CheckpointError(f"checkpoint {path} has an unknown format")
+        if ck.get("config") != self.config.to_dict():
+            raise CheckpointError(f"checkpoint {path} belongs to another configuration")
+        try:
+            self.net.load_state_dict(ck["net"])
+            self.optimizer.load_state_dict(ck["optimizer"])
+            self.replay = ReplayMemory.from_state({k: v.numpy() for k, v in ck["replay"].items()})
+        except (KeyError, RuntimeError, ValueError) as exc:
+            raise CheckpointError(f"checkpoint {path} is inconsistent: {str(exc)[:200]}") from None
+        self.round = int(ck["round"])
+        self.metrics = json.loads(ck["metrics"])
+
+    # ------------------------------------------------------------------ run
+    def train(self, stop_after_rounds: int | None = None) -> TrainSummary:
+        """Run rounds until the configured number is done (or ``stop_after_rounds`` more)."""
+        c = self.config
+        threads = torch.get_num_threads()
+        if c.torch_threads:
+            torch.set_num_threads(c.torch_threads)
+        rollouts = make_rollouts(c.backend, c.workers, c.ray_address)
+        try:
+            bar = tqdm(
+                total=c.rounds, initial=self.round, desc="rounds", unit="round", disable=not self.progress
+            )
+            end = c.rounds if stop_after_rounds is None else min(c.rounds, self.round + stop_after_rounds)
+            while self.round < end:
+                row = self._round(rollouts)
+                bar.update(1)
+                bar.set_postfix(
+                    eps=f"{row['epsilon']:.2f}",
+                    train=f"{row['train_success']:.2f}",
+                    probe=f"{row['probe_success']:.2f}" if row["probe_episodes"] else "-",
+                )
+            bar.close()
+        finally:
+            rollouts.close()
+            torch.set_num_threads(threads)
+        weights = self.run_dir / "weights.pt"
+        if self.round >= c.rounds:
+            self.export_weights(weights)
+        return TrainSummary(self.run_dir, self.round, self.metrics, weights)
+
+    def _units(self, round_index: int, stream: int, count: int, episodes: int, eps: float) -> list[UnitSpec]:
+        c = self.config
+        return [
+            UnitSpec(
+                c.env_id,
+                self.env_json,
+                unit_seed(c.seed, round_index, u, stream),
+                episodes,
+                eps,
+                weights_key=f"round{round_index}",
+            )
+            for u in range(count)
+        ]
+
+    def _round(self, rollouts) -> dict[str, Any]:
+        c, r = self.config, self.round
+        eps = c.epsilon(r)
+        t0 = time.perf_counter()
+        specs = self._units(r, 0, c.scenes_per_round, c.episodes_per_scene, eps)
+        bar = tqdm(
+            total=len(specs) * c.episodes_per_scene,
+            desc=f"round {r} episodes",
+            unit="ep",
+            leave=False,
+            disable=not self.progress,
+        )
+        results = rollouts.run(
+            specs, None if eps >= 1.0 else self.net, on_result=lambda res: bar.update(len(res.episodes))
+        )
+        bar.close()
+        t_collect = time.perf_counter() - t0
+        added = self._add(results)
+        t1 = time.perf_counter()
+        labels = self.label()
+        t_label = time.perf_counter() - t1
+        t2 = time.perf_counter()
+        losses = self.sgd(labels, np.random.default_rng([c.seed, 2, r]))
+        t_sgd = time.perf_counter() - t2
+        t3 = time.perf_counter()
+        probe = self._probe(rollouts, r)
+        t_probe = time.perf_counter() - t3
+        episodes = [e for res in results for e in res.episodes]
+        successes = sum(e.success for e in episodes)
+        row: dict[str, Any] = {
+            "round": r,
+            "epsilon": eps,
+            "train_episodes": len(episodes),
+            "train_success": successes / max(1, len(episodes)),
+            "train_reasons": dict(Counter(e.reason for e in episodes)),
+            "temporary_places_per_episode": float(np.mean([e.temporary_places for e in episodes]))
+            if episodes
+            else 0.0,
+            "probe_episodes": len(probe),
+            "probe_success": (sum(e.success for e in probe) / len(probe)) if probe else 0.0,
+            "skipped_scenes": sum(res.skipped_scenes for res in results),
+            "transitions_added": added,
+            "replay_size": len(self.replay),
+            "replay_images": len(self.replay.images),
+            "replay_mb": self.replay.nbytes / 2**20,
+            "loss_first": float(np.mean(losses[: max(1, len(losses) // 10)])),
+            "loss_last": float(np.mean(losses[-max(1, len(losses) // 10) :])),
+            "seconds": {"collect": t_collect, "label": t_label, "sgd": t_sgd, "probe": t_probe},
+        }
+        self.metrics.append(row)
+        self.round += 1
+        self._checkpoint()
+        return row
+
+    def _probe(self, rollouts, r: int) -> list:
+        c = self.config
+        if c.probe_episodes == 0:
+            return []
+        # Fixed probe scenes (the same every round: stream 1, "round" 0), one greedy episode each.
+        specs = self._units(0, 1, c.probe_episodes, 1, 0.0)
+        specs = [UnitSpec(s.env_id, s.env_json, s.unit_seed, 1, 0.0, weights_key=f"probe{r}") for s in specs]
+        return [e for res in rollouts.run(specs, self.net) for e in res.episodes]
+
+    # ------------------------------------------------------------------ replay
+    def _add(self, results: list[UnitResult]) -> int:
+        """Sarsa transitions of every usable episode, in unit then episode order."""
+        added = 0
+        for res in results:
+            slots: dict[int, int] = {}
+
+            def slot(key: int, images=res.images, slots=slots) -> int:
+                if key < 0:
+                    return -1
+                if key not in slots:
+                    slots[key] = self.replay.images.add(images[key])
+                return slots[key]
+
+            for ep in res.episodes:
+                if ep.discarded:
+                    continue
+                n = len(ep.rewards)
+                for t in range(n):
+                    x_img = np.array([slot(k) for k in ep.image_keys[t]], np.int64)
+                    last = t == n - 1
+                    nx_img = None if last else np.array([slot(k) for k in ep.image_keys[t + 1]], np.int64)
+                    nx_vec = None if last else ep.vectors[t + 1]
+                    self.replay.add(x_img, ep.vectors[t], ep.rewards[t], last, nx_img, nx_vec)
+                    added += 1
+            # Images of this unit evicted within the same call (tiny replays) were never freed.
+            self.replay.images.release_unreferenced(list(slots.values()))
+        return added
+
+    def _q_of(self, slots: np.ndarray, vecs: np.ndarray) -> np.ndarray:
+        """Q of inputs given by image slots ``(N, n_images)`` and vectors, features per unique slot."""
+        net = self.net
+        branches = [net.state_image, net.action_image] if self.multi else [net.image]
+        feats = []
+        for b, branch in enumerate(branches):
+            uniq, inverse = np.unique(slots[:, b], return_inverse=True)
+            f = (
+                torch.cat(
+                    [
+                        image_features(branch, self.replay.images.gather(uniq[i : i + LABEL_CHUNK]))
+                        for i in range(0, len(uniq), LABEL_CHUNK)
+                    ]
+                )
+                if len(uniq)
+                else torch.zeros((0, 100))
+            )
+            feats.append(f[torch.from_numpy(inverse.reshape(-1))])
+        v = torch.from_numpy(vecs)
+        with torch.no_grad():
+            if self.multi:
+                assert isinstance(net, MultiStepQNet)
+                sd = net.state_dim
+                q = net.head(feats[0], v[:, :sd], feats[1], v[:, sd:])
+            else:
+                q = net.head(feats[0], v)
+        return q.double().numpy()
+
+    def label(self) -> np.ndarray:
+        """Targets of every stored transition (ring order) with the current network."""
+        m, gamma = self.replay, self.config.gamma
+        n = len(m)
+        y = m.reward[:n].astype(np.float64).copy()
+        live = np.nonzero(~m.done[:n])[0]
+        if len(live):
+            self.net.eval()
+            y[live] += gamma * self._q_of(m.nx_img[live], m.nx_vec[live])
+        return y.astype(np.float32)
+
+    def sgd(self, labels: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """``sgd_steps`` minibatch steps on the squared error; returns the loss of each step."""
+        c, m, net = self.config, self.replay, self.net
+        n = len(m)
+        net.train()
+        losses = np.zeros(c.sgd_steps)
+        y_all = torch.from_numpy(labels)
+        for step in range(c.sgd_steps):
+            lr = c.lr * 0.5 ** (step // c.lr_halving_steps)
+            for group in self.optimizer.param_groups:
+                group["lr"] = lr
+            idx = rng.integers(n, size=c.batch_size)
+            vec = torch.from_numpy(m.x_vec[idx])
+            if self.multi:
+                assert isinstance(net, MultiStepQNet)
+                si = torch.from_numpy(m.images.gather(m.x_img[idx, 0]))
+                ai = torch.from_numpy(m.images.gather(m.x_img[idx, 1]))
+                q = net(si, vec[:, : net.state_dim], ai, vec[:, net.state_dim :])
+            else:
+                q = net(torch.from_numpy(m.images.gather(m.x_img[idx, 0])), vec)
+            loss = torch.mean((q - y_all[idx]) ** 2)
+            self.optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            self.optimizer.step()
+            losses[step] = float(loss)
+        net.eval()
+        return losses
+
+    # ------------------------------------------------------------------ files
+    def _checkpoint(self) -> None:
+        ck = {
+            "format": CHECKPOINT_FORMAT,
+            "round": self.round,
+            "config": self.config.to_dict(),
+            "net": self.net.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "replay": {k: torch.from_numpy(np.ascontiguousarray(v)) for k, v in self.replay.state().items()},
+            "metrics": json.dumps(self.metrics),
+        }
+        _atomic_write_bytes(self.run_dir / "checkpoint.pt", lambda f: torch.save(ck, f))
+        _atomic_write_text(
+            self.run_dir / "metrics.jsonl", "".join(json.dumps(m) + "\n" for m in self.metrics)
+        )
+        try:
+            from pydesc.learn.curves import plot_learning_curve
+
+            plot_learning_curve(self.metrics, self.run_dir / "learning_curve.png", title=self._title())
+        except Exception as exc:  # a plot must never lose a round
+            print(f"pydesc: warning: learning curve not drawn: {exc}")
+
+    def _title(self) -> str:
+        c = self.config
+        return f"{c.env_id}, {c.env.get('category', '')}, seed {c.seed}"
+
+    def export_weights(self, path: Path, half: bool = False) -> Path:
+        """The trained network with its metadata (:mod:`pydesc.learn.weights`)."""
+        from pydesc.geometry import DescriptorConfig
+        from pydesc.learn.weights import WeightsMetadata, save_weights
+
+        c = self.config
+        descriptor = DescriptorConfig(volume=c.descriptor_volume, unknown_space=c.unknown_space)  # type: ignore[arg-type]
+        meta = WeightsMetadata.for_network(
+            self.net,
+            descriptor,
+            category=str(c.env.get("category", "mug" if self.multi else "bottle")),
+            scenario=c.env_id,
+            provenance={
+                "config": c.to_dict(),
+                "rounds": self.round,
+                "final_probe_success": self.metrics[-1]["probe_success"] if self.metrics else None,
+            },
+        )
+        return save_weights(path, self.net, meta, half=half)
+
+
+def load_config_for(run_dir: str | Path) -> TrainConfig:
+    path = Path(run_dir) / "config.json"
+    if not path.exists():
+        raise ConfigError(f"{path} does not exist: is {run_dir} a run folder?")
+    return TrainConfig.load(path)
