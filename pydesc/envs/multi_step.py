@@ -42,7 +42,8 @@ one-hot over our 48 slots (temporary slots 0–31 in :func:`temporary_place_set`
 ``state_vector`` ``(53,)``; ``action_images`` ``(A, C, R, R)`` (grasp phase: the candidates'
 descriptors; place phase: zeros, broadcast without copying); ``action_vectors`` ``(A, 51)``;
 ``grasp_poses`` ``(M, 4, 4)``; ``place_poses`` ``(P, 4, 4)`` and ``place_ids`` ``(P,)`` (slots) of the
-place actions.
+place actions; ``cloud_points`` ``(N, 3)`` and ``cloud_normals`` ``(N, 3)`` the current sensed cloud
+(re-sensed after each temporary place).
 
 **Determinism.** Episode ``k`` after ``reset(seed=s)`` draws its object, scene and every later
 sensing / candidate seed from ``numpy.random.default_rng([s, k])``: the same seed and actions give
@@ -62,7 +63,7 @@ from numpy.typing import NDArray
 
 from pydesc._core import GeometryError
 from pydesc.envs.scenes import describe_grasps, readonly, resolve_pool
-from pydesc.envs.two_step import PHASE_DONE, PHASE_GRASP, PHASE_PLACE, _check_action
+from pydesc.envs.two_step import PHASE_DONE, PHASE_GRASP, PHASE_PLACE, _check_action, _readonly_view
 from pydesc.geometry import (
     CandidateConfig,
     DescriptorConfig,
@@ -511,4 +512,6 @@ class MultiStepEnv:
             "grasp_poses": cur.candidates.poses,
             "place_poses": ep.place_poses,
             "place_ids": ep.place_ids,
+            "cloud_points": _readonly_view(cur.sensed.cloud.points),
+            "cloud_normals": _readonly_view(cur.sensed.cloud.normals),
         }

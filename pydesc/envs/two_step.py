@@ -34,6 +34,9 @@ arrays are shared by its episodes):
 * ``grasp_descriptors`` ``(M, C, R, R)``, ``grasp_poses`` ``(M, 4, 4)`` ``T_world_hand``: all candidates.
 * ``place_poses`` ``(P, 4, 4)`` ``T_world_hand``, ``place_ids`` ``(P,)`` (slot in the 42-pose set),
   ``place_onehots`` ``(P, 42)`` float32: the places that clear the table.
+* ``cloud_points`` ``(N, 3)`` float32 metres and ``cloud_normals`` ``(N, 3)`` unit vectors: the
+  sensed composite cloud (table removed, voxelized; normals face a camera) that the candidates were
+  sampled on: what the robot saw, for model-fitting baselines (:mod:`pydesc.baselines`).
 
 C = 12 (15 with unknown-space channels), R = 60; descriptors are uint8 (0–255, default, 4× smaller in
 a replay memory) or float32 in [0, 1].
@@ -90,6 +93,13 @@ def make(env_id: str, **overrides: Any) -> TwoStepEnv:
     if "scenario" in overrides:
         raise ValueError("invalid argument `scenario`: the environment id already fixes it")
     return TwoStepEnv(TwoStepConfig(scenario=ENV_IDS[env_id], **overrides))
+
+
+def _readonly_view(a: np.ndarray) -> np.ndarray:
+    """A read-only view of ``a``: a policy may read the sensed cloud but never change the scene's."""
+    view = a.view()
+    view.setflags(write=False)
+    return view
 
 
 def _check_action(action: Any, count: int, what: str) -> int:
@@ -335,4 +345,6 @@ class TwoStepEnv:
             "place_poses": data.place_poses,
             "place_ids": data.place_ids,
             "place_onehots": data.place_onehots,
+            "cloud_points": _readonly_view(data.sensed.cloud.points),
+            "cloud_normals": _readonly_view(data.sensed.cloud.normals),
         }
