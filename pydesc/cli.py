@@ -1,6 +1,7 @@
-"""Command line: ``pydesc demo`` (the main job), ``pydesc scene`` (settled, sensed scenes and their
-pictures), ``pydesc objects`` (build or import an object set and draw it), ``pydesc pictures``
-(grasps of one mesh file)."""
+"""Command line: ``pydesc demo`` (the main job), ``pydesc train`` / ``eval`` / ``baseline`` /
+``plot`` / ``plan`` (learning, evaluation, planning on real clouds), ``pydesc scene`` (settled,
+sensed scenes and their pictures), ``pydesc objects`` (build or import an object set and draw it),
+``pydesc pictures`` (grasps of one mesh file)."""
 
 from __future__ import annotations
 
@@ -11,11 +12,19 @@ from pathlib import Path
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from pydesc.demo import run_demo
+    from pydesc.demo import run_demo, run_learning_demo
 
-    summary = run_demo(args.out, n_samples=args.samples, seed=args.seed)
+    out = Path(args.out)
+    summary = run_demo(out / "scenes", n_samples=args.samples, seed=args.seed)
     print(json.dumps(summary, indent=2))
-    print(f"pictures written to {Path(args.out).resolve()}")
+    print(f"scene pictures written to {(out / 'scenes').resolve()}")
+    if args.no_learning:
+        return 0
+    result = run_learning_demo(
+        out, args.preset, episodes=args.episodes, seed=args.seed, progress=not args.no_progress
+    )
+    print(result["table"])
+    print(f"results, learning curve and run folder in {out.resolve()}")
     return 0
 
 
@@ -132,10 +141,16 @@ def _add_object_options(parser: argparse.ArgumentParser) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="pydesc", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
-    demo = sub.add_parser("demo", help="sense a bottle and 7 mugs, sample grasps, write pictures")
+    demo = sub.add_parser(
+        "demo", help="the main job: scene pictures, a short training run on bottles, evaluation vs random"
+    )
     demo.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
     demo.add_argument("--samples", type=int, default=None, help="grasp samples (default: paper's 100 / 150)")
     demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--preset", default="demo", help="training preset (default demo; tiny for a smoke run)")
+    demo.add_argument("--episodes", type=int, default=100, help="test episodes per policy (default 100)")
+    demo.add_argument("--no-learning", action="store_true", help="only the scene pictures")
+    demo.add_argument("--no-progress", action="store_true")
     demo.set_defaults(func=_demo)
     scene = sub.add_parser(
         "scene", help="settle scenes in SAPIEN, sense them, write pictures and scenes.json"
@@ -164,7 +179,12 @@ def main(argv: list[str] | None = None) -> int:
     pics.add_argument("--samples", type=int, default=100)
     pics.add_argument("--seed", type=int, default=0)
     pics.set_defaults(func=_pictures)
+    from pydesc.cli_learn import add_learning_commands
+
+    add_learning_commands(sub)
     args = parser.parse_args(argv)
+    from pydesc.learn.rollouts import RolloutError
+    from pydesc.learn.sarsa import RunError
     from pydesc.sim.physics import SimulationError
 
     try:
@@ -172,8 +192,14 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, FileNotFoundError) as exc:  # GeometryError, MeshError, unknown category, ...
         print(f"pydesc: error: {exc}", file=sys.stderr)
         return 2
-    except SimulationError as exc:
-        print(f"pydesc: simulation error: {exc}", file=sys.stderr)
+    except RunError as exc:  # a run folder that cannot be started or resumed; nothing was changed
+        print(f"pydesc: error: {exc}", file=sys.stderr)
+        return 2
+    except (SimulationError, RolloutError) as exc:
+        print(
+            f"pydesc: {'simulation' if isinstance(exc, SimulationError) else 'rollout'} error: {exc}",
+            file=sys.stderr,
+        )
         return 3
 
 

@@ -1,12 +1,20 @@
-"""The README's main job (for now): a bottle of the paper's test pool alone on the table and a
-clutter of seven test-pool mugs, both settled by SAPIEN physics and sensed by the paper's two
-views; then GPD-style grasp candidates and their descriptors, and pictures a person can check."""
+"""The README's main job, ``pydesc demo``, in two parts.
+
+1. :func:`run_learning_demo`: a short batch-Sarsa run (the ``demo`` preset) on two-step isolation
+   bottles of the paper's training pool, then a greedy evaluation on the *test* pool beside the
+   random baseline on the same scenes: a results table (markdown + JSON) and the learning curve.
+2. :func:`run_demo`: a test-pool bottle alone on the table and a clutter of seven test-pool mugs,
+   settled by SAPIEN physics and sensed by the paper's two views; GPD-style grasp candidates, their
+   descriptors, and pictures a person can check.
+"""
 
 from __future__ import annotations
 
 import json
+import shutil
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -25,6 +33,61 @@ def _scenes(seed: int) -> dict[str, SettledScene]:
         "bottle": make_isolation_scene(bottles[seed % len(bottles)], seed, face="upright"),
         "seven_mugs": make_clutter_scene(mugs, seed),
     }
+
+
+def run_learning_demo(
+    out_dir: str | Path = "out/demo",
+    preset_name: str = "demo",
+    episodes: int = 100,
+    seed: int = 0,
+    progress: bool = True,
+    **config_changes: Any,
+) -> dict:
+    """Train (``out_dir/run``), evaluate the learned policy and the random baseline on the same
+    ``episodes`` test scenes, write ``results.md``, ``results.json`` and ``learning_curve.png``."""
+    from pydesc.evaluation import evaluate_many
+    from pydesc.learn.config import preset
+    from pydesc.learn.policy import QPolicy
+    from pydesc.learn.sarsa import Trainer
+    from pydesc.policies import UniformRandomPolicy
+
+    out = Path(out_dir)
+    run = out / "run"
+    config = preset(preset_name, "two-step-isolation", seed=seed, **config_changes)
+    t0 = time.perf_counter()
+    resume = (run / "config.json").exists()
+    trainer = Trainer(config, run, resume=resume, progress=progress)
+    summary = trainer.train()
+    t_train = time.perf_counter() - t0
+    trainer_net = trainer.net
+    overrides = {k: v for k, v in config.env_overrides().items() if k != "split"}
+    comparison = evaluate_many(
+        [QPolicy(trainer_net, name=f"learned ({preset_name} preset)"), UniformRandomPolicy()],
+        "two-step-isolation",
+        episodes=episodes,
+        seed=seed,
+        json_dir=out / "evaluation",
+        progress=progress,
+        split="test",
+        **overrides,
+    )
+    t_eval = time.perf_counter() - t0 - t_train
+    table = comparison.to_markdown()
+    (out / "results.md").write_text(
+        f"# pydesc demo: two-step isolation, bottles (train pool → test pool)\n\n{table}\n\n"
+        f"Training: `{preset_name}` preset, {summary.rounds_done} rounds, {t_train / 60:.1f} min; "
+        f"evaluation: {episodes} greedy episodes per policy on the same test scenes, {t_eval / 60:.1f} min.\n"
+    )
+    shutil.copyfile(run / "learning_curve.png", out / "learning_curve.png")
+    result = {
+        "table": table,
+        "rates": {r.policy: r.rate for r in comparison.results},
+        "train_minutes": t_train / 60,
+        "eval_minutes": t_eval / 60,
+        "run": str(run),
+    }
+    (out / "results.json").write_text(json.dumps(result, indent=2))
+    return result
 
 
 def run_demo(out_dir: str | Path = "out/demo", n_samples: int | None = None, seed: int = 0) -> dict:

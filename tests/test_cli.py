@@ -11,13 +11,64 @@ from pydesc.objects import bottle_mesh
 
 
 def test_demo_writes_pictures_and_summary(tmp_path):
-    assert main(["demo", "--out", str(tmp_path), "--samples", "15"]) == 0
-    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert main(["demo", "--out", str(tmp_path), "--samples", "15", "--no-learning"]) == 0
+    scenes = tmp_path / "scenes"
+    summary = json.loads((scenes / "summary.json").read_text())
     assert summary["bottle"]["grasp_candidates"] > 0
     assert summary["seven_mugs"]["cloud_voxels"] > summary["bottle"]["cloud_voxels"]
     for name in ("bottle", "seven_mugs"):
         for kind in ("scene", "depth", "grasps", "descriptor", "descriptor15"):
-            assert (tmp_path / f"{name}_{kind}.png").stat().st_size > 10_000
+            assert (scenes / f"{name}_{kind}.png").stat().st_size > 10_000
+
+
+TINY_SETS = [
+    "--set=rounds=2",
+    "--set=scenes_per_round=2",
+    "--set=episodes_per_scene=3",
+    "--set=sgd_steps=3",
+    "--set=probe_episodes=1",
+    "--set=env.n_samples=20",
+]
+
+
+def test_train_eval_baseline_plot_and_plan_on_a_tiny_budget(tmp_path, capsys):
+    run = tmp_path / "run"
+    assert main(["train", "--preset", "tiny", *TINY_SETS, "--out", str(run), "--no-progress"]) == 0
+    assert (run / "weights.pt").exists() and (run / "learning_curve.png").stat().st_size > 10_000
+    assert len((run / "metrics.jsonl").read_text().splitlines()) == 2
+    out = tmp_path / "eval.json"
+    assert main(["eval", "--run", str(run), "--episodes", "3", "--out", str(out), "--no-progress"]) == 0
+    result = json.loads(out.read_text())
+    assert len(result["records"]) == 3 and result["complete"] and out.with_suffix(".md").exists()
+    # Weights trained on 12-channel descriptors cannot score 15-channel ones.
+    assert main(["eval", "--run", str(run), "--unknown-space", "--episodes", "1", "--no-progress"]) == 2
+    assert "15 channels, the network reads 12" in capsys.readouterr().err
+    for policy in ("random", "shape-primitives"):
+        args = ["baseline", "--policy", policy, "--episodes", "2", "--no-progress"]
+        assert main([*args, "--out", str(tmp_path / f"{policy}.json")]) == 0
+    assert main(["plot", str(run), "--out", str(tmp_path / "curve.png")]) == 0
+    assert (tmp_path / "curve.png").stat().st_size > 10_000
+    # Resuming a finished run does nothing and succeeds; a second run into the same folder is refused.
+    assert main(["train", "--out", str(run), "--resume", "--no-progress"]) == 0
+    assert main(["train", "--preset", "tiny", "--out", str(run), "--no-progress"]) == 2
+    assert "already holds a run" in capsys.readouterr().err
+
+
+def test_learning_commands_reject_bad_input_with_a_message(tmp_path, capsys):
+    assert main(["train", "--preset", "tiny", "--set=learning_rate=1", "--out", str(tmp_path / "a")]) == 2
+    assert "unknown keys" in capsys.readouterr().err
+    assert main(["train", "--preset", "tiny", "--set=rounds=0", "--out", str(tmp_path / "b")]) == 2
+    assert "`rounds`" in capsys.readouterr().err
+    assert main(["train", "--preset", "nope", "--out", str(tmp_path / "c")]) == 2
+    assert "unknown preset" in capsys.readouterr().err
+    assert main(["eval", "--weights", str(tmp_path / "missing.pt"), "--episodes", "1"]) == 2
+    assert "missing.pt" in capsys.readouterr().err
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"\x00not a weights file")
+    assert main(["eval", "--weights", str(bad), "--episodes", "1"]) == 2
+    assert "bad.pt" in capsys.readouterr().err
+    assert main(["plot", str(tmp_path)]) == 2
+    assert "metrics.jsonl" in capsys.readouterr().err
 
 
 def test_pictures_of_an_obj_file(tmp_path):

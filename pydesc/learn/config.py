@@ -14,7 +14,8 @@ Presets (:data:`PRESETS`):
 * ``fast`` — for this 2-core CPU (chosen by measurement, see BENCHMARKS.md "Learning"): fewer,
   shorter rounds and Adam instead of SGD with momentum, which reaches the same loss in far fewer
   steps on this small network.
-* ``tiny`` — a CI smoke budget (minutes).
+* ``demo`` — the README's ``pydesc demo`` (a few minutes).
+* ``tiny`` — a CI smoke budget.
 """
 
 from __future__ import annotations
@@ -237,6 +238,22 @@ PRESETS: dict[str, dict[str, Any]] = {
         "eps_min": 0.1,
         "greedy_last_rounds": 2,
         "probe_episodes": 20,
+    },
+    # The README's `pydesc demo`: a few minutes on this machine.
+    "demo": {
+        "rounds": 4,
+        "scenes_per_round": 10,
+        "episodes_per_scene": 20,
+        "replay_size": 4000,
+        "sgd_steps": 250,
+        "optimizer": "adam",
+        "lr": 1e-3,
+        "lr_halving_steps": 125,
+        "weight_decay": 0.0,
+        "eps_step": 0.5,
+        "eps_min": 0.1,
+        "greedy_last_rounds": 1,
+        "probe_episodes": 10,
     },
     "tiny": {
         "rounds": 3,

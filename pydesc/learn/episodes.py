@@ -15,23 +15,20 @@ those into Sarsa transitions.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import torch
 from numpy.typing import NDArray
 
 from pydesc.envs import make
 from pydesc.envs.two_step import PHASE_GRASP
 from pydesc.learn.networks import MultiStepQNet, TwoStepQNet
-from pydesc.learn.policy import QScorer
+from pydesc.learn.policy import QScorer, inference_copy, single_thread
 
-__all__ = ["EpisodeRecord", "UnitResult", "UnitSpec", "run_unit", "single_thread"]
+__all__ = ["EpisodeRecord", "UnitResult", "UnitSpec", "inference_copy", "run_unit", "single_thread"]
 
 ZERO_KEY = -1
 
@@ -84,18 +81,6 @@ def env_kwargs(env_json: str) -> dict[str, Any]:
     return out
 
 
-@contextlib.contextmanager
-def single_thread() -> Iterator[None]:
-    """Torch with one intra-op thread: batched CPU kernels then reduce in a fixed order, so the
-    same unit gives identical numbers in any process."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(before)
-
-
 _ENVS: dict[tuple[str, str, int], Any] = {}
 
 
@@ -129,7 +114,7 @@ def run_unit(spec: UnitSpec, net: TwoStepQNet | MultiStepQNet | None, in_worker:
     env = _env(spec)
     multi = spec.env_id.startswith("multi-step")
     rng = np.random.default_rng(spec.unit_seed)
-    scorer = None if net is None else QScorer(net)
+    scorer = None if net is None else QScorer(inference_copy(net))
     images: dict[int, NDArray[np.uint8]] = {}
     key_of: dict[tuple[int, int], int] = {}  # (candidate-set id, grasp index) → image key
     # Candidate-set ids must stay unique during the unit: keep every set we keyed alive.

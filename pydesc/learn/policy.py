@@ -10,6 +10,9 @@ place vectors, which costs one image forward pass.
 
 from __future__ import annotations
 
+import contextlib
+import copy
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -19,10 +22,30 @@ from numpy.typing import NDArray
 from pydesc.envs.two_step import PHASE_GRASP
 from pydesc.learn.networks import MultiStepQNet, TwoStepQNet
 
-__all__ = ["QPolicy", "QScorer", "image_features"]
+__all__ = ["QPolicy", "QScorer", "image_features", "inference_copy", "single_thread"]
 
 FEATURE_CHUNK = 256
 """Images per forward pass when computing features (bounds the activation memory)."""
+
+
+@contextlib.contextmanager
+def single_thread() -> Iterator[None]:
+    """Torch with one intra-op thread: batched CPU kernels then reduce in a fixed order, so the
+    same unit gives identical numbers in any process."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+
+
+def inference_copy(net: TwoStepQNet | MultiStepQNet) -> TwoStepQNet | MultiStepQNet:
+    """An eval-mode copy of ``net`` in channels-last layout: 1.8× faster single-thread inference
+    on this CPU (BENCHMARKS.md "Learning"), and the trainer's own network is left untouched."""
+    twin = copy.deepcopy(net).eval()
+    twin.to(memory_format=torch.channels_last)  # type: ignore[call-overload]  # in place for modules
+    return twin
 
 
 def image_features(branch: torch.nn.Module, images: NDArray[Any]) -> torch.Tensor:
@@ -30,7 +53,8 @@ def image_features(branch: torch.nn.Module, images: NDArray[Any]) -> torch.Tenso
     out = []
     with torch.no_grad():
         for i in range(0, len(images), FEATURE_CHUNK):
-            out.append(branch(torch.from_numpy(np.ascontiguousarray(images[i : i + FEATURE_CHUNK]))))
+            # A copy per chunk: environment arrays are read-only, which torch warns about.
+            out.append(branch(torch.from_numpy(np.array(images[i : i + FEATURE_CHUNK]))))
     if not out:
         return torch.zeros((0, 100))
     return torch.cat(out)
@@ -50,14 +74,14 @@ class QScorer:
         for arr, feats in self._cache:
             if arr is images:
                 return feats
-        branch = self.net.action_image if self.multi_step else self.net.image
+        branch = self.net.action_image if isinstance(self.net, MultiStepQNet) else self.net.image
         feats = image_features(branch, images)
         self._cache = [(images, feats), *self._cache[:3]]
         return feats
 
     def q_values(self, obs: dict[str, Any]) -> NDArray[np.float64]:
         """``(A,)`` Q-values of the observation's actions (rows of ``obs["action_vectors"]``)."""
-        vectors = torch.from_numpy(np.ascontiguousarray(obs["action_vectors"], np.float32))
+        vectors = torch.from_numpy(np.array(obs["action_vectors"], np.float32))  # writable copy: small
         n = len(vectors)
         if n == 0:
             raise RuntimeError("QScorer.q_values: the observation has no actions (episode over?)")
@@ -65,6 +89,7 @@ class QScorer:
         with torch.no_grad():
             if self.multi_step:
                 return self._multi_step(obs, vectors, grasp_phase)
+            assert isinstance(self.net, TwoStepQNet)
             if grasp_phase:
                 feats = self._candidate_features(obs["action_images"])
             else:
@@ -94,11 +119,13 @@ class QPolicy:
     protocol, for evaluation and planning."""
 
     def __init__(self, net: TwoStepQNet | MultiStepQNet, name: str = "q-network") -> None:
-        self.scorer = QScorer(net)
+        self.scorer = QScorer(inference_copy(net))
         self.name = name
 
     def begin_episode(self, obs: dict[str, Any], info: dict[str, Any]) -> None:
         pass
 
     def act(self, obs: dict[str, Any], rng: np.random.Generator) -> int:
-        return int(np.argmax(self.scorer.q_values(obs)))
+        # One thread: as fast as two for these batches here, and immune to oversubscription.
+        with single_thread():
+            return int(np.argmax(self.scorer.q_values(obs)))

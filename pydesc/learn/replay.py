@@ -80,13 +80,24 @@ class ImageStore:
         return out
 
     def state(self) -> dict[str, Any]:
-        return {"data": self.data, "refs": self.refs, "free": np.asarray(self._free, np.int64)}
+        """Checkpoint state; only slots up to the highest referenced one are stored (a fresh
+        store's preallocated zeros would otherwise dominate the checkpoint)."""
+        used = np.nonzero(self.refs)[0]
+        high = int(used[-1]) + 1 if len(used) else 0
+        return {
+            "data": self.data[:high],
+            "refs": self.refs,
+            "free": np.asarray(self._free, np.int64),
+        }
 
     @classmethod
     def from_state(cls, state: dict[str, Any]) -> ImageStore:
-        store = cls(state["data"].shape[1:], initial=1)
-        store.data = np.ascontiguousarray(state["data"], np.uint8)
-        store.refs = np.asarray(state["refs"], np.int64).copy()
+        refs = np.asarray(state["refs"], np.int64).copy()
+        data = np.asarray(state["data"], np.uint8)
+        store = cls(data.shape[1:], initial=1)
+        store.data = np.zeros((len(refs), *data.shape[1:]), np.uint8)
+        store.data[: len(data)] = data
+        store.refs = refs
         store._free = [int(s) for s in state["free"]]
         return store
 

@@ -327,7 +327,7 @@ class Trainer:
     def _q_of(self, slots: np.ndarray, vecs: np.ndarray) -> np.ndarray:
         """Q of inputs given by image slots ``(N, n_images)`` and vectors, features per unique slot."""
         net = self.net
-        branches = [net.state_image, net.action_image] if self.multi else [net.image]
+        branches = [net.state_image, net.action_image] if isinstance(net, MultiStepQNet) else [net.image]
         feats = []
         for b, branch in enumerate(branches):
             uniq, inverse = np.unique(slots[:, b], return_inverse=True)
@@ -349,6 +349,7 @@ class Trainer:
                 sd = net.state_dim
                 q = net.head(feats[0], v[:, :sd], feats[1], v[:, sd:])
             else:
+                assert isinstance(net, TwoStepQNet)
                 q = net.head(feats[0], v)
         return q.double().numpy()
 
@@ -387,7 +388,7 @@ class Trainer:
             self.optimizer.zero_grad(set_to_none=True)
             loss.backward()
             self.optimizer.step()
-            losses[step] = float(loss)
+            losses[step] = float(loss.detach())
         net.eval()
         return losses
 

@@ -1,0 +1,256 @@
+"""Q-networks, replay, ε schedule, labelling, rollouts and resumable runs (issue 5)."""
+
+from __future__ import annotations
+
+import copy
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from pydesc.learn.config import ConfigError, TrainConfig, preset
+from pydesc.learn.episodes import UnitSpec
+from pydesc.learn.networks import (
+    PAPER_MULTI_STEP_ACTION_DIM,
+    PAPER_MULTI_STEP_STATE_DIM,
+    PAPER_TWO_STEP_VECTOR_DIM,
+    MultiStepQNet,
+    TwoStepQNet,
+    count_parameters,
+)
+from pydesc.learn.replay import ReplayMemory
+from pydesc.learn.rollouts import LocalRollouts
+from pydesc.learn.sarsa import CheckpointError, RunError, Trainer, build_network, unit_seed
+
+# The smallest budget that still exercises every stage: 2 rounds of 2 scenes × 3 episodes.
+MICRO = dict(
+    rounds=2, scenes_per_round=2, episodes_per_scene=3, sgd_steps=4, probe_episodes=1, replay_size=500
+)
+
+
+def _branch_parameters(channels: int) -> int:
+    # DESIGN.md §6: conv 20@5×5 → pool 2 → conv 50@5×5 → pool 2 → FC 500 → FC 100 on 60×60.
+    conv1 = channels * 5 * 5 * 20 + 20
+    conv2 = 20 * 5 * 5 * 50 + 50
+    fc1 = 50 * 12 * 12 * 500 + 500
+    fc2 = 500 * 100 + 100
+    return conv1 + conv2 + fc1 + fc2
+
+
+def _head_parameters(inputs: int) -> int:
+    return inputs * 60 + 60 + 60 * 60 + 60 + 60 + 1
+
+
+@pytest.mark.parametrize("channels", [12, 15])
+def test_network_parameter_counts_match_the_design(channels):
+    for dim in (PAPER_TWO_STEP_VECTOR_DIM, 44):
+        net = TwoStepQNet(channels, dim)
+        assert count_parameters(net) == _branch_parameters(channels) + _head_parameters(100 + dim)
+    for sd, ad in ((PAPER_MULTI_STEP_STATE_DIM, PAPER_MULTI_STEP_ACTION_DIM), (53, 51)):
+        net = MultiStepQNet(channels, sd, ad)
+        assert count_parameters(net) == 2 * _branch_parameters(channels) + _head_parameters(200 + sd + ad)
+
+
+def test_network_shapes_and_uint8_scaling():
+    net = TwoStepQNet(12, 44).eval()
+    images = torch.randint(0, 256, (5, 12, 60, 60), dtype=torch.uint8)
+    vectors = torch.zeros(5, 44)
+    with torch.no_grad():
+        q = net(images, vectors)
+        assert q.shape == (5,)
+        assert torch.allclose(q, net(images.float() / 255.0, vectors), atol=1e-5)
+        assert net.image_features(images).shape == (5, 100)
+    with pytest.raises(ValueError, match="expected shape"):
+        net(torch.zeros(2, 15, 60, 60), torch.zeros(2, 44))
+    with pytest.raises(ValueError, match="vector batch"):
+        net(images, torch.zeros(5, 43))
+    multi = MultiStepQNet(12, 53, 51).eval()
+    with torch.no_grad():
+        assert multi(images, torch.zeros(5, 53), images, torch.zeros(5, 51)).shape == (5,)
+    # The two branches are not shared.
+    assert multi.state_image.conv1.weight.data_ptr() != multi.action_image.conv1.weight.data_ptr()
+
+
+def test_epsilon_schedule_of_the_paper_presets():
+    two = preset("paper")
+    assert [two.epsilon(r) for r in (0, 1, 2)] == [1.0, 0.95, 0.9]
+    assert two.epsilon(18) == pytest.approx(0.10)
+    assert two.epsilon(40) == pytest.approx(0.10)
+    assert all(two.epsilon(r) == 0.0 for r in range(65, 70))
+    assert two.epsilon(64) == pytest.approx(0.10)
+    multi = preset("paper", "multi-step-isolation")
+    assert (multi.rounds, multi.gamma, multi.replay_size) == (150, 0.98, 50_000)
+    assert multi.epsilon(19) == pytest.approx(0.05) and multi.epsilon(100) == pytest.approx(0.05)
+    assert multi.epsilon(145) == 0.0 and multi.epsilon(144) == pytest.approx(0.05)
+    assert (two.sgd_steps, two.batch_size, two.lr, two.momentum, two.weight_decay) == (
+        5000,
+        32,
+        2.5e-4,
+        0.9,
+        5e-4,
+    )
+    assert (two.scenes_per_round, two.episodes_per_scene, two.replay_size) == (50, 20, 25_000)
+
+
+def test_config_rejects_unknown_keys_and_impossible_values(tmp_path):
+    with pytest.raises(ConfigError, match="unknown keys"):
+        TrainConfig.from_dict({"rounds": 3, "learning_rate": 0.1})
+    with pytest.raises(ConfigError, match="`rounds`"):
+        TrainConfig(rounds=0)
+    with pytest.raises(ConfigError, match="`lr`"):
+        TrainConfig(lr=float("nan"))
+    with pytest.raises(ConfigError, match="`env`"):
+        TrainConfig(env={"categroy": "mug"})
+    with pytest.raises(ConfigError, match="eps_min"):
+        TrainConfig(eps_min=0.9, eps_start=0.5)
+    bad = tmp_path / "c.json"
+    bad.write_text("{not json")
+    with pytest.raises(ConfigError, match="not valid JSON"):
+        TrainConfig.load(bad)
+    cfg = preset("fast", object_seeds=(10, 5))
+    assert TrainConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
+
+
+def test_replay_keeps_exactly_the_newest_transitions_and_frees_their_images():
+    mem = ReplayMemory(10, 1, 3, (2, 4, 4))
+    for i in range(25):
+        slot = mem.images.add(np.full((2, 4, 4), i, np.uint8))
+        v = np.array([i, 0, 0], np.float32)
+        mem.add(np.array([slot]), v, float(i), False, np.array([slot]), v)
+        mem.add(np.array([slot]), v, float(i), True, None, None)
+    assert len(mem) == 10 and mem.total_added == 50
+    order = mem.order()
+    assert list(mem.reward[order]) == [float(i) for i in range(20, 25) for _ in range(2)]
+    # Each episode's two transitions share one image; only the last 5 episodes' images remain.
+    assert len(mem.images) == 5
+    assert sorted({int(mem.images.gather(mem.x_img[i])[0, 0, 0, 0]) for i in order}) == list(range(20, 25))
+    assert len(mem.images.data) <= 16  # freed slots are reused, the store does not grow forever
+    again = ReplayMemory.from_state(mem.state())
+    assert np.array_equal(again.x_img, mem.x_img) and again.cursor == mem.cursor
+
+
+def _micro(tmp_path, name="run", **changes):
+    cfg = preset("tiny", **{**MICRO, **changes})
+    return cfg, tmp_path / name
+
+
+def test_labels_use_the_network_from_before_the_round(tmp_path, monkeypatch):
+    cfg, run = _micro(tmp_path, rounds=2, eps_step=0.5, greedy_last_rounds=0)
+    trainer = Trainer(cfg, run, progress=False)
+    seen = {}
+    real_sgd = trainer.sgd
+
+    def spy(labels, rng):
+        # Recompute the labels with a frozen copy of the network as it is *now* (before SGD).
+        frozen = copy.deepcopy(trainer.net)
+        m = trainer.replay
+        live = ~m.done[: len(m)]
+        with torch.no_grad():
+            q = frozen(
+                torch.from_numpy(m.images.gather(m.nx_img[: len(m), 0][live])),
+                torch.from_numpy(m.nx_vec[: len(m)][live]),
+            )
+        want = m.reward[: len(m)].copy()
+        want[live] += cfg.gamma * q.numpy()
+        seen.setdefault("diffs", []).append(float(np.abs(want - labels).max()))
+        seen.setdefault("live", []).append(int(live.sum()))
+        return real_sgd(labels, rng)
+
+    monkeypatch.setattr(trainer, "sgd", spy)
+    trainer.train()
+    assert len(seen["diffs"]) == 2 and max(seen["diffs"]) < 1e-5
+    assert min(seen["live"]) > 0  # grasp transitions bootstrap from the place afterstate
+
+
+def test_one_and_two_workers_give_identical_episodes(tmp_path, monkeypatch):
+    cfg, run = _micro(tmp_path)
+    env_json = Trainer(cfg, run, progress=False).env_json
+    net = build_network(cfg)
+    specs = [UnitSpec(cfg.env_id, env_json, unit_seed(3, 1, u), 3, 0.5, "w") for u in range(3)]
+    with LocalRollouts(1) as one:
+        a = one.run(specs, net)
+    marker = tmp_path / "crashed"
+    monkeypatch.setenv("PYDESC_TEST_CRASH_UNIT", str(specs[1].unit_seed))
+    monkeypatch.setenv("PYDESC_TEST_CRASH_MARKER", str(marker))
+    with LocalRollouts(2) as two:
+        b = two.run(specs, net)
+        restarts = two.restarts
+    assert marker.exists() and restarts == 1  # a worker really died and its unit was redone
+    for ra, rb in zip(a, b, strict=True):
+        assert ra.spec == rb.spec
+        assert sorted(ra.images) == sorted(rb.images)
+        assert all(np.array_equal(ra.images[k], rb.images[k]) for k in ra.images)
+        for ea, eb in zip(ra.episodes, rb.episodes, strict=True):
+            assert ea.image_keys == eb.image_keys and ea.rewards == eb.rewards and ea.reason == eb.reason
+            assert all(np.array_equal(x, y) for x, y in zip(ea.vectors, eb.vectors, strict=True))
+
+
+def _train_cmd(run: Path, *extra: str) -> list[str]:
+    sets = [f"--set={k}={json.dumps(v)}" for k, v in {**MICRO, "rounds": 3}.items()]
+    return [
+        sys.executable,
+        "-m",
+        "pydesc.cli",
+        "train",
+        "--preset",
+        "tiny",
+        *sets,
+        "--out",
+        str(run),
+        "--no-progress",
+        *extra,
+    ]
+
+
+def _weights(run: Path) -> dict[str, torch.Tensor]:
+    from pydesc.learn.weights import load_weights
+
+    net, _ = load_weights(run / "weights.pt")
+    return net.state_dict()
+
+
+def test_a_run_killed_mid_round_resumes_to_the_same_weights(tmp_path):
+    whole, killed = tmp_path / "whole", tmp_path / "killed"
+    subprocess.run(_train_cmd(whole), check=True, capture_output=True)
+    proc = subprocess.Popen(_train_cmd(killed), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    metrics = killed / "metrics.jsonl"
+    deadline = time.time() + 300
+    while time.time() < deadline and not (metrics.exists() and metrics.read_text().count("\n") >= 1):
+        time.sleep(0.05)
+    time.sleep(0.5)  # well inside round 1
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    assert not (killed / "weights.pt").exists()
+    done_before = metrics.read_text().count("\n")
+    assert 1 <= done_before < 3
+    out = subprocess.run(_train_cmd(killed, "--resume"), capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    a, b = _weights(whole), _weights(killed)
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert [json.loads(x)["train_success"] for x in metrics.read_text().splitlines()] == [
+        json.loads(x)["train_success"] for x in (whole / "metrics.jsonl").read_text().splitlines()
+    ]
+
+
+def test_a_corrupt_checkpoint_is_named_and_the_run_folder_is_left_alone(tmp_path):
+    cfg, run = _micro(tmp_path, rounds=1)
+    Trainer(cfg, run, progress=False).train()
+    ck = run / "checkpoint.pt"
+    data = ck.read_bytes()
+    ck.write_bytes(data[: len(data) // 3])
+    before = sorted(p.name for p in run.iterdir())
+    with pytest.raises(CheckpointError, match="corrupt or truncated"):
+        Trainer(cfg, run, resume=True, progress=False)
+    assert sorted(p.name for p in run.iterdir()) == before and ck.read_bytes() == data[: len(data) // 3]
+    with pytest.raises(RunError, match="already holds a run"):
+        Trainer(cfg, run, progress=False)
+    with pytest.raises(RunError, match="configuration differs"):
+        Trainer(cfg.replace(seed=5), run, resume=True, progress=False)
