@@ -322,3 +322,26 @@ def test_same_seed_same_scenes_candidates_and_outcomes():
     first = run(11)
     assert first == run(11)
     assert first != run(12)
+
+
+def test_a_non_finite_in_hand_pose_from_the_simulator_is_flagged_and_discarded(env, monkeypatch):
+    # A simulator that blows up returns NaN poses; no real scene does that on demand, so the
+    # oracle's outcome is replaced by one with a NaN in-hand pose (everything else is real).
+    import dataclasses
+
+    obs, _ = env.reset(seed=3, options={"new_scene": True})
+    oracle = env.data.grasp_oracle
+    real = oracle.outcome
+
+    def blown_up(*args, **kwargs):
+        out = real(*args, **kwargs)
+        nan_pose = np.full((4, 4), np.nan)
+        return dataclasses.replace(out, success=True, T_hand_object=nan_pose, object_index=0)
+
+    monkeypatch.setattr(oracle, "outcome", blown_up)
+    obs, reward, terminated, truncated, info = env.step(0)
+    assert terminated and reward == 0.0 and not truncated
+    assert info["discarded"] and info["grasp_reason"] == "non-finite in-hand pose"
+    assert not info["grasp_success"] and obs["phase"] == PHASE_DONE
+    with pytest.raises(RuntimeError, match="episode has ended"):
+        env.step(0)
