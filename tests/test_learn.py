@@ -254,3 +254,18 @@ def test_a_corrupt_checkpoint_is_named_and_the_run_folder_is_left_alone(tmp_path
         Trainer(cfg, run, progress=False)
     with pytest.raises(RunError, match="configuration differs"):
         Trainer(cfg.replace(seed=5), run, resume=True, progress=False)
+
+
+def test_the_ray_backend_without_ray_says_how_to_get_it():
+    import importlib.util
+
+    from pydesc.learn.rollouts import RolloutError, make_rollouts
+
+    with pytest.raises(RolloutError, match="cluster address"):
+        make_rollouts("ray", 1, None)
+    with pytest.raises(ConfigError, match="ray_address"):
+        TrainConfig(backend="ray")
+    if importlib.util.find_spec("ray") is not None:
+        pytest.skip("ray is installed here; the missing-ray message cannot be shown")
+    with pytest.raises(RolloutError, match="pip install ray"):
+        make_rollouts("ray", 1, "ray://head:10001")
