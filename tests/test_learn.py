@@ -269,3 +269,29 @@ def test_the_ray_backend_without_ray_says_how_to_get_it():
         pytest.skip("ray is installed here; the missing-ray message cannot be shown")
     with pytest.raises(RolloutError, match="pip install ray"):
         make_rollouts("ray", 1, "ray://head:10001")
+
+
+def test_multi_step_training_runs_and_its_labels_bootstrap_through_both_branches(tmp_path):
+    cfg = preset(
+        "tiny",
+        "multi-step-isolation",
+        rounds=1,
+        scenes_per_round=2,
+        episodes_per_scene=2,
+        sgd_steps=2,
+        probe_episodes=1,
+        gamma=0.98,
+        env={"category": "mug", "n_samples": 40},
+    )
+    trainer = Trainer(cfg, tmp_path / "multi", progress=False)
+    summary = trainer.train()
+    m = trainer.replay
+    assert summary.rounds_done == 1 and len(m) == summary.metrics[0]["transitions_added"] >= 4
+    assert m.x_img.shape[1] == 2 and m.x_vec.shape[1] == 53 + 51
+    # A grasp's input has a zero state image before anything is held, the place after it the held one.
+    first = m.order()[0]
+    assert m.x_img[first, 0] == -1 and m.x_img[first, 1] >= 0
+    labels = trainer.label()
+    live = ~m.done[: len(m)]
+    assert live.any() and np.all(np.isfinite(labels))
+    assert np.allclose(labels[~live], m.reward[: len(m)][~live])

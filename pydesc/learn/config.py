@@ -221,23 +221,25 @@ _MULTI_STEP_PAPER = {"rounds": 150, "gamma": 0.98, "replay_size": 50_000, "eps_m
 
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
-    # Measured on the 2-core VM (BENCHMARKS.md "Learning"): SGD at batch 32 runs ~6 steps/s, so the
-    # paper's 5000 steps cost ~14 min per round; Adam at 1e-3 reaches the paper-optimizer's loss
-    # in a fraction of the steps on this network.
+    # For this 2-core CPU (BENCHMARKS.md "Learning"): the paper's 1000 episodes per round (25
+    # scenes × 40, scene reuse makes episodes cheap) but 600 Adam steps instead of 5000 SGD steps
+    # (SGD runs ~7 steps/s here, so the paper's round costs ~13 min of SGD alone), 10 rounds with
+    # ε 1.0 → 0.1 by 0.15 and a last greedy round: about 30 min on this machine.
     "fast": {
-        "rounds": 12,
+        "rounds": 10,
         "scenes_per_round": 25,
-        "episodes_per_scene": 20,
-        "replay_size": 10_000,
-        "sgd_steps": 400,
+        "episodes_per_scene": 40,
+        "replay_size": 25_000,
+        "sgd_steps": 600,
         "optimizer": "adam",
         "lr": 1e-3,
-        "lr_halving_steps": 200,
+        "lr_halving_steps": 300,
         "weight_decay": 0.0,
-        "eps_step": 0.1,
+        "eps_step": 0.15,
         "eps_min": 0.1,
-        "greedy_last_rounds": 2,
+        "greedy_last_rounds": 1,
         "probe_episodes": 20,
+        "workers": 2,
     },
     # The README's `pydesc demo`: a few minutes on this machine.
     "demo": {

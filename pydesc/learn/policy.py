@@ -102,9 +102,7 @@ class QScorer:
         assert isinstance(self.net, MultiStepQNet)
         n = len(vectors)
         state_feat = image_features(self.net.state_image, obs["state_image"][None]).expand(n, -1)
-        state_vec = torch.from_numpy(np.ascontiguousarray(obs["state_vector"], np.float32))[None].expand(
-            n, -1
-        )
+        state_vec = torch.from_numpy(np.array(obs["state_vector"], np.float32))[None].expand(n, -1)
         if grasp_phase:
             action_feats = self._candidate_features(obs["action_images"])
         else:

@@ -40,7 +40,7 @@ from tqdm.auto import tqdm
 from pydesc.learn.config import ConfigError, TrainConfig
 from pydesc.learn.episodes import UnitResult, UnitSpec
 from pydesc.learn.networks import MultiStepQNet, TwoStepQNet
-from pydesc.learn.policy import image_features
+from pydesc.learn.policy import image_features, inference_copy
 from pydesc.learn.replay import ReplayMemory
 from pydesc.learn.rollouts import make_rollouts
 
@@ -325,8 +325,9 @@ class Trainer:
         return added
 
     def _q_of(self, slots: np.ndarray, vecs: np.ndarray) -> np.ndarray:
-        """Q of inputs given by image slots ``(N, n_images)`` and vectors, features per unique slot."""
-        net = self.net
+        """Q of inputs given by image slots ``(N, n_images)`` and vectors, features per unique slot
+        (a channels-last copy of the network: the same function, faster on this CPU)."""
+        net = inference_copy(self.net)
         branches = [net.state_image, net.action_image] if isinstance(net, MultiStepQNet) else [net.image]
         feats = []
         for b, branch in enumerate(branches):
