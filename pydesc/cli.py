@@ -182,6 +182,11 @@ def main(argv: list[str] | None = None) -> int:
     from pydesc.cli_learn import add_learning_commands
 
     add_learning_commands(sub)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["plan"]:  # `plan` has its own parser (pydesc.plan), --help included
+        from pydesc.plan import plan_main
+
+        return plan_main(argv[1:])
     args = parser.parse_args(argv)
     from pydesc.learn.rollouts import RolloutError
     from pydesc.learn.sarsa import RunError

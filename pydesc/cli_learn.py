@@ -255,13 +255,8 @@ def add_plot(sub) -> None:
 
 # ----------------------------------------------------------------------------- plan
 def add_plan(sub) -> None:
-    p = sub.add_parser(
-        "plan",
-        help="rank grasps of real point clouds with trained weights; JSON for any robot",
-        add_help=False,
-    )
-    p.add_argument("rest", nargs=argparse.REMAINDER)
-    p.set_defaults(func=lambda a: __import__("pydesc.plan", fromlist=["plan_main"]).plan_main(a.rest))
+    # Listed for `pydesc --help`; main() hands `pydesc plan ...` straight to pydesc.plan.plan_main.
+    sub.add_parser("plan", help="rank grasps of real point clouds with trained weights; JSON for any robot")
 
 
 def add_learning_commands(sub) -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from pydesc.cli import main
@@ -69,6 +70,12 @@ def test_learning_commands_reject_bad_input_with_a_message(tmp_path, capsys):
     assert "bad.pt" in capsys.readouterr().err
     assert main(["plot", str(tmp_path)]) == 2
     assert "metrics.jsonl" in capsys.readouterr().err
+    identity = ",".join(str(v) for v in (1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1))
+    nan_cloud = tmp_path / "nan.npy"
+    np.save(nan_cloud, np.full((10, 3), np.nan))
+    assert main(["plan", str(nan_cloud), "--pose", identity, "--weights", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("pydesc: error:") and "Traceback" not in err
 
 
 def test_pictures_of_an_obj_file(tmp_path):

@@ -221,19 +221,19 @@ _MULTI_STEP_PAPER = {"rounds": 150, "gamma": 0.98, "replay_size": 50_000, "eps_m
 
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
-    # For this 2-core CPU (BENCHMARKS.md "Learning"): the paper's 1000 episodes per round (25
-    # scenes × 40, scene reuse makes episodes cheap) but 600 Adam steps instead of 5000 SGD steps
-    # (SGD runs ~7 steps/s here, so the paper's round costs ~13 min of SGD alone), 10 rounds with
-    # ε 1.0 → 0.1 by 0.15 and a last greedy round: about 30 min on this machine.
+    # For this 2-core CPU (BENCHMARKS.md "Learning"): twice the paper's episodes per round (50
+    # scenes × 40: with scene reuse an episode costs ~1 ms, and successes are rare, 1.8 % at ε = 1)
+    # but 800 Adam steps instead of 5000 SGD steps (SGD runs ~7 steps/s here, so the paper's round
+    # costs ~12 min of SGD alone), 10 rounds with ε 1.0 → 0.1 by 0.15 and a last greedy round.
     "fast": {
         "rounds": 10,
-        "scenes_per_round": 25,
+        "scenes_per_round": 50,
         "episodes_per_scene": 40,
         "replay_size": 25_000,
-        "sgd_steps": 600,
+        "sgd_steps": 800,
         "optimizer": "adam",
         "lr": 1e-3,
-        "lr_halving_steps": 300,
+        "lr_halving_steps": 400,
         "weight_decay": 0.0,
         "eps_step": 0.15,
         "eps_min": 0.1,
@@ -241,21 +241,23 @@ PRESETS: dict[str, dict[str, Any]] = {
         "probe_episodes": 20,
         "workers": 2,
     },
-    # The README's `pydesc demo`: a few minutes on this machine.
+    # The README's `pydesc demo`: one random round (ε = 1 collection is nearly free) and one at
+    # ε = 0.5, 1600 episodes each, 600 Adam steps per round: ~6 min of training on this machine.
     "demo": {
-        "rounds": 4,
-        "scenes_per_round": 10,
-        "episodes_per_scene": 20,
-        "replay_size": 4000,
-        "sgd_steps": 250,
+        "rounds": 2,
+        "scenes_per_round": 40,
+        "episodes_per_scene": 40,
+        "replay_size": 25_000,
+        "sgd_steps": 600,
         "optimizer": "adam",
         "lr": 1e-3,
-        "lr_halving_steps": 125,
+        "lr_halving_steps": 300,
         "weight_decay": 0.0,
         "eps_step": 0.5,
-        "eps_min": 0.1,
-        "greedy_last_rounds": 1,
+        "eps_min": 0.5,
+        "greedy_last_rounds": 0,
         "probe_episodes": 10,
+        "workers": 2,
     },
     "tiny": {
         "rounds": 3,
