@@ -105,6 +105,27 @@ def replay_mb_per_10k() -> float:
     return (used + arrays) / 2**20
 
 
+def round_seconds(preset_name: str, sgd_cap: int | None) -> dict[str, float]:
+    """Wall-clock of the first ε < 1 round of a preset (round 1: collection needs the network),
+    its SGD truncated to ``sgd_cap`` steps and extrapolated linearly to the preset's count."""
+    from pydesc.learn.config import preset
+    from pydesc.learn.sarsa import Trainer
+
+    cfg = preset(preset_name, env={"category": "bottle"})
+    steps = cfg.sgd_steps if sgd_cap is None else min(cfg.sgd_steps, sgd_cap)
+    with tempfile.TemporaryDirectory() as d:
+        trainer = Trainer(cfg.replace(sgd_steps=steps, rounds=2, greedy_last_rounds=0), d, progress=False)
+        trainer.train(stop_after_rounds=2)
+        t = trainer.metrics[1]["seconds"]
+    sgd = t["sgd"] * cfg.sgd_steps / steps
+    return {
+        **t,
+        "sgd": sgd,
+        "sgd_measured_steps": steps,
+        "total": t["collect"] + t["label"] + sgd + t["probe"],
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="fewer steps (CI smoke)")
@@ -152,6 +173,20 @@ def main() -> None:
     print(f"| 1 (baseline, in-process) | {one:.1f} | 1.00x |")
     two, _ = episodes_rate(2, scenes)
     print(f"| 2 (spawned processes) | {two:.1f} | {two / one:.2f}x |")
+    if args.quick:
+        return
+    print("\n## Wall-clock of one round (round 1: the first that needs the network), bottles\n")
+    print("(paper: SGD timed over 300 of its 5000 steps and scaled; its round-1 replay is small, so")
+    print("labelling a full 25k replay costs more in later rounds)\n")
+    print(
+        "| preset | collect s | label s | SGD s | probe s | round s | SGD steps timed |\n|---|---|---|---|---|---|---|"
+    )
+    for name, cap in (("paper", 300), ("fast", None)):
+        r = round_seconds(name, cap)
+        print(
+            f"| {name} | {r['collect']:.0f} | {r['label']:.0f} | {r['sgd']:.0f} | {r['probe']:.0f} | "
+            f"{r['total']:.0f} | {r['sgd_measured_steps']:.0f} |"
+        )
 
 
 if __name__ == "__main__":

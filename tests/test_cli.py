@@ -154,3 +154,26 @@ def test_scene_command_reports_bad_input(tmp_path, capsys):
     assert "nowhere" in capsys.readouterr().err
     assert main(["scene", "--object-seeds", "x:y", "--out", str(tmp_path)]) == 2
     assert main(["scene", "--count", "0", "--out", str(tmp_path)]) == 2
+
+
+def test_demo_with_a_tiny_training_budget_writes_the_results_table(tmp_path):
+    out = tmp_path / "demo"
+    args = [
+        "demo",
+        "--out",
+        str(out),
+        "--samples",
+        "15",
+        "--preset",
+        "tiny",
+        "--episodes",
+        "2",
+        "--no-progress",
+    ]
+    assert main(args) == 0
+    table = (out / "results.md").read_text()
+    assert "learned (tiny preset)" in table and "random" in table
+    assert (out / "learning_curve.png").stat().st_size > 10_000
+    assert (out / "run" / "weights.pt").exists()
+    rates = json.loads((out / "results.json").read_text())["rates"]
+    assert set(rates) == {"learned (tiny preset)", "random"}

@@ -259,12 +259,14 @@ PRESETS: dict[str, dict[str, Any]] = {
         "probe_episodes": 10,
         "workers": 2,
     },
+    # A CI smoke budget: every stage runs, nothing is learned. 30 samples keep scenes small.
     "tiny": {
-        "rounds": 3,
-        "scenes_per_round": 4,
+        "env": {"n_samples": 30},
+        "rounds": 2,
+        "scenes_per_round": 3,
         "episodes_per_scene": 10,
         "replay_size": 2000,
-        "sgd_steps": 40,
+        "sgd_steps": 30,
         "optimizer": "adam",
         "lr": 1e-3,
         "lr_halving_steps": 1000,
@@ -272,7 +274,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "eps_step": 0.5,
         "eps_min": 0.0,
         "greedy_last_rounds": 1,
-        "probe_episodes": 4,
+        "probe_episodes": 3,
     },
 }
 
@@ -283,10 +285,10 @@ def preset(name: str, env_id: str = "two-step-isolation", **changes: Any) -> Tra
     if name not in PRESETS:
         raise ConfigError(f"unknown preset {name!r}; expected one of {list(PRESETS)}")
     values: dict[str, Any] = {"env_id": env_id}
-    if env_id.startswith("multi-step"):
-        values["env"] = {"category": "mug"}
-        if name == "paper":
-            values.update(_MULTI_STEP_PAPER)
+    category = "mug" if env_id.startswith("multi-step") else "bottle"
+    if env_id.startswith("multi-step") and name == "paper":
+        values.update(_MULTI_STEP_PAPER)
     values.update(PRESETS[name])
+    values["env"] = {"category": category, **PRESETS[name].get("env", {})}
     values.update(changes)
     return TrainConfig(**values)

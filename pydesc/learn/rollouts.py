@@ -151,7 +151,10 @@ class LocalRollouts:
                 self.restarts += 1
                 if attempts > self.max_restarts:
                     raise RolloutError(
-                        f"rollout workers died {attempts} times in one collection; giving up"
+                        f"rollout workers died {attempts} times in one collection; giving up. "
+                        "Workers are started with 'spawn', which re-imports your main module: a "
+                        "script that trains at import time must guard it with "
+                        "`if __name__ == '__main__':` (or use workers=1)"
                     ) from None
         return [results[i] for i in range(len(specs))]
 
