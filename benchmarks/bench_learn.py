@@ -129,6 +129,9 @@ def round_seconds(preset_name: str, sgd_cap: int | None) -> dict[str, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="fewer steps (CI smoke)")
+    parser.add_argument(
+        "--skip-rounds", action="store_true", help="leave out the per-round wall-clock (~5 min)"
+    )
     args = parser.parse_args()
     steps = 5 if args.quick else 40
     default_threads = torch.get_num_threads()
@@ -173,7 +176,7 @@ def main() -> None:
     print(f"| 1 (baseline, in-process) | {one:.1f} | 1.00x |")
     two, _ = episodes_rate(2, scenes)
     print(f"| 2 (spawned processes) | {two:.1f} | {two / one:.2f}x |")
-    if args.quick:
+    if args.quick or args.skip_rounds:
         return
     print("\n## Wall-clock of one round (round 1: the first that needs the network), bottles\n")
     print("(paper: SGD timed over 300 of its 5000 steps and scaled; its round-1 replay is small, so")
