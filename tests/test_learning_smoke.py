@@ -13,10 +13,10 @@ the test asserts, over the same 60 test scenes for both policies:
   least 20 percentage points more episodes than the random policy, and
 * its success rate is at least the random policy's.
 
-Measured on the project VM (2026-12-12, 174 s): learned upright 0.38, success 0.10; random upright
-0.05, success 0.00. The 20-point bar sits two binomial standard deviations (n = 60) below the
-measured margin of 33 points, so a CPU with other float rounding still passes while a learner
-that learned nothing does not.
+Measured on the project VM (2026-12-12, 145 s): learned upright 0.50, success 0.08; random upright
+0.05, success 0.00 (an earlier NCHW-layout build: 0.38 / 0.10). The 20-point bar sits far enough
+below the measured margin (33–45 points; binomial sd ≈ 6 points at n = 60) that a CPU with other
+float rounding still passes, while a learner that learned nothing does not.
 
 An untrained or broken learner (labels, replay, SGD or greedy scoring) picks places about as
 uprightly as random, so the first assertion fails.

@@ -25,6 +25,7 @@ A run folder holds ``config.json``, ``metrics.jsonl`` (one JSON object per finis
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 import time
@@ -105,6 +106,9 @@ class Trainer:
         self.progress = progress
         self.config = config
         self.net = build_network(config)
+        # Channels-last activations: the same fp32 math, 1.6× the SGD steps/s on this CPU's oneDNN
+        # kernels (BENCHMARKS.md "Learning").
+        self.net.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
         self.multi = config.multi_step
         self.optimizer = self._make_optimizer()
         self.replay = self._make_replay()
@@ -437,7 +441,9 @@ class Trainer:
                 "final_probe_success": self.metrics[-1]["probe_success"] if self.metrics else None,
             },
         )
-        return save_weights(path, self.net, meta, half=half)
+        plain = copy.deepcopy(self.net)
+        plain.to(memory_format=torch.contiguous_format)  # type: ignore[call-overload]  # portable layout
+        return save_weights(path, plain, meta, half=half)
 
 
 def load_config_for(run_dir: str | Path) -> TrainConfig:
