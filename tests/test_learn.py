@@ -110,6 +110,11 @@ def test_config_rejects_unknown_keys_and_impossible_values(tmp_path):
         TrainConfig(env={"categroy": "mug"})
     with pytest.raises(ConfigError, match="eps_min"):
         TrainConfig(eps_min=0.9, eps_start=0.5)
+    with pytest.raises(ConfigError, match="`device`"):
+        TrainConfig(device="tpu")
+    if not torch.cuda.is_available():
+        with pytest.raises(ConfigError, match="no CUDA GPU"):
+            Trainer(TrainConfig(device="cuda"), tmp_path / "gpu", progress=False)
     bad = tmp_path / "c.json"
     bad.write_text("{not json")
     with pytest.raises(ConfigError, match="not valid JSON"):

@@ -82,6 +82,9 @@ class TrainConfig:
     ray_address: str | None = None
     torch_threads: int = 0
     """Threads for SGD and labelling; 0 = torch's default (all cores)."""
+    device: str = "auto"
+    """Where SGD runs: ``auto`` (a CUDA GPU when torch sees one, else the CPU), ``cpu`` or ``cuda``.
+    Rollouts and labels always run on CPU copies (bit-identical episodes in any process)."""
 
     def __post_init__(self) -> None:
         def positive(name: str) -> None:
@@ -115,6 +118,8 @@ class TrainConfig:
             positive(name)
         if self.optimizer not in OPTIMIZERS:
             raise ConfigError(f"invalid config `optimizer`: {self.optimizer!r}; want one of {OPTIMIZERS}")
+        if self.device not in ("auto", "cpu", "cuda"):
+            raise ConfigError(f"invalid config `device`: {self.device!r}; want auto, cpu or cuda")
         if self.backend not in BACKENDS:
             raise ConfigError(f"invalid config `backend`: {self.backend!r}; want one of {BACKENDS}")
         if self.backend == "ray" and not self.ray_address:
@@ -241,11 +246,14 @@ PRESETS: dict[str, dict[str, Any]] = {
         "probe_episodes": 20,
         "workers": 2,
     },
-    # The README's `pydesc demo`: one random round (ε = 1 collection is nearly free) and one at
-    # ε = 0.5, 1600 episodes each, 600 Adam steps per round: ~6 min of training on this machine.
+    # The README's `pydesc demo`, the budget of tests/test_learning_smoke.py: a random round and an
+    # ε = 0.7 round of 1000 episodes, 600 Adam steps each, 30 samples per scene (fewer candidates:
+    # the greedy argmax is less at the mercy of an early network's errors). ~2–3 min of training
+    # here; it learns place orientation, not yet place height (BENCHMARKS.md "Learning").
     "demo": {
+        "env": {"n_samples": 30},
         "rounds": 2,
-        "scenes_per_round": 40,
+        "scenes_per_round": 25,
         "episodes_per_scene": 40,
         "replay_size": 25_000,
         "sgd_steps": 600,
@@ -253,8 +261,8 @@ PRESETS: dict[str, dict[str, Any]] = {
         "lr": 1e-3,
         "lr_halving_steps": 300,
         "weight_decay": 0.0,
-        "eps_step": 0.5,
-        "eps_min": 0.5,
+        "eps_step": 0.3,
+        "eps_min": 0.4,
         "greedy_last_rounds": 0,
         "probe_episodes": 10,
         "workers": 2,

@@ -41,9 +41,10 @@ def single_thread() -> Iterator[None]:
 
 
 def inference_copy(net: TwoStepQNet | MultiStepQNet) -> TwoStepQNet | MultiStepQNet:
-    """An eval-mode copy of ``net`` in channels-last layout: 1.8× faster single-thread inference
-    on this CPU (BENCHMARKS.md "Learning"), and the trainer's own network is left untouched."""
-    twin = copy.deepcopy(net).eval()
+    """An eval-mode CPU copy of ``net`` in channels-last layout: 1.8× faster single-thread
+    inference on this CPU (BENCHMARKS.md "Learning"); the trainer's network (perhaps on a GPU) is
+    left untouched."""
+    twin = copy.deepcopy(net).cpu().eval()
     twin.to(memory_format=torch.channels_last)  # type: ignore[call-overload]  # in place for modules
     return twin
 

@@ -75,7 +75,11 @@ def net_blob(net: Net) -> dict[str, Any]:
         kind, dims = "multi-step", [net.channels, net.state_dim, net.action_dim]
     else:
         kind, dims = "two-step", [net.channels, net.vector_dim]
-    return {"kind": kind, "dims": dims, "state": {k: v.detach().clone() for k, v in net.state_dict().items()}}
+    return {
+        "kind": kind,
+        "dims": dims,
+        "state": {k: v.detach().cpu().clone() for k, v in net.state_dict().items()},
+    }
 
 
 # ---------------------------------------------------------------- backends

@@ -105,7 +105,8 @@ class Trainer:
         self.run_dir = Path(run_dir)
         self.progress = progress
         self.config = config
-        self.net = build_network(config)
+        self.device = self._device(config.device)
+        self.net = build_network(config).to(self.device)
         # Channels-last activations: the same fp32 math, 1.6× the SGD steps/s on this CPU's oneDNN
         # kernels (BENCHMARKS.md "Learning").
         self.net.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
@@ -121,6 +122,14 @@ class Trainer:
         self.env_json = self._env_json()
 
     # ------------------------------------------------------------------ setup
+    @staticmethod
+    def _device(name: str) -> torch.device:
+        if name == "cuda" and not torch.cuda.is_available():
+            raise ConfigError("invalid config `device`: cuda was asked for, but torch sees no CUDA GPU")
+        if name == "cuda" or (name == "auto" and torch.cuda.is_available()):
+            return torch.device("cuda")
+        return torch.device("cpu")
+
     def _make_optimizer(self) -> torch.optim.Optimizer:
         c = self.config
         if c.optimizer == "adam":
@@ -173,7 +182,7 @@ class Trainer:
         if not path.exists():
             return  # killed before the first round finished: start at round 0
         try:
-            ck = torch.load(path, weights_only=True)
+            ck = torch.load(path, weights_only=True, map_location="cpu")
         except Exception as exc:  # truncated zip, bad pickle, ...: name the file, not the internals
             raise CheckpointError(
                 f"checkpoint {path} is unreadable ({type(exc).__name__}: {str(exc)[:200]}); "
@@ -381,15 +390,16 @@ class Trainer:
             for group in self.optimizer.param_groups:
                 group["lr"] = lr
             idx = rng.integers(n, size=c.batch_size)
-            vec = torch.from_numpy(m.x_vec[idx])
+            dev = self.device
+            vec = torch.from_numpy(m.x_vec[idx]).to(dev)
             if self.multi:
                 assert isinstance(net, MultiStepQNet)
-                si = torch.from_numpy(m.images.gather(m.x_img[idx, 0]))
-                ai = torch.from_numpy(m.images.gather(m.x_img[idx, 1]))
+                si = torch.from_numpy(m.images.gather(m.x_img[idx, 0])).to(dev)
+                ai = torch.from_numpy(m.images.gather(m.x_img[idx, 1])).to(dev)
                 q = net(si, vec[:, : net.state_dim], ai, vec[:, net.state_dim :])
             else:
-                q = net(torch.from_numpy(m.images.gather(m.x_img[idx, 0])), vec)
-            loss = torch.mean((q - y_all[idx]) ** 2)
+                q = net(torch.from_numpy(m.images.gather(m.x_img[idx, 0])).to(dev), vec)
+            loss = torch.mean((q - y_all[idx].to(dev)) ** 2)
             self.optimizer.zero_grad(set_to_none=True)
             loss.backward()
             self.optimizer.step()
@@ -441,7 +451,7 @@ class Trainer:
                 "final_probe_success": self.metrics[-1]["probe_success"] if self.metrics else None,
             },
         )
-        plain = copy.deepcopy(self.net)
+        plain = copy.deepcopy(self.net).cpu()
         plain.to(memory_format=torch.contiguous_format)  # type: ignore[call-overload]  # portable layout
         return save_weights(path, plain, meta, half=half)
 
