@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import copy
 import json
-import os
 import time
 from collections import Counter
 from dataclasses import dataclass
@@ -44,19 +43,18 @@ from pydesc.learn.networks import MultiStepQNet, TwoStepQNet
 from pydesc.learn.policy import image_features, inference_copy
 from pydesc.learn.replay import ReplayMemory
 from pydesc.learn.rollouts import make_rollouts
+from pydesc.learn.runs import (
+    CHECKPOINT_NAME,
+    CheckpointError,
+    RunError,
+    read_checkpoint,
+    start_run_folder,
+    write_round,
+)
 
 __all__ = ["CheckpointError", "RunError", "Trainer", "TrainSummary", "build_network", "unit_seed"]
 
-CHECKPOINT_FORMAT = 1
 LABEL_CHUNK = 1024
-
-
-class RunError(RuntimeError):
-    """A run folder that cannot be started or resumed as asked."""
-
-
-class CheckpointError(RunError):
-    """A checkpoint that is missing, truncated, corrupt or from another run."""
 
 
 def unit_seed(seed: int, round_index: int, unit: int, stream: int = 0) -> int:
@@ -73,19 +71,6 @@ def build_network(config: TrainConfig) -> TwoStepQNet | MultiStepQNet:
     if config.multi_step:
         return MultiStepQNet(config.channels, STATE_DIM, ACTION_DIM)
     return TwoStepQNet(config.channels, AFTERSTATE_DIM)
-
-
-def _atomic_write_bytes(path: Path, write) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
-        write(f)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
-def _atomic_write_text(path: Path, text: str) -> None:
-    _atomic_write_bytes(path, lambda f: f.write(text.encode()))
 
 
 @dataclass
@@ -163,35 +148,13 @@ class Trainer:
         )
 
     def _start(self) -> None:
-        if (self.run_dir / "checkpoint.pt").exists() or (self.run_dir / "metrics.jsonl").exists():
-            raise RunError(
-                f"run folder {self.run_dir} already holds a run; pass --resume to continue it "
-                "or choose another folder"
-            )
-        self.run_dir.mkdir(parents=True, exist_ok=True)
-        _atomic_write_text(self.run_dir / "config.json", json.dumps(self.config.to_dict(), indent=2) + "\n")
+        start_run_folder(self.run_dir, self.config)
 
     def _resume(self) -> None:
-        path = self.run_dir / "checkpoint.pt"
-        cfg_path = self.run_dir / "config.json"
-        if not cfg_path.exists():
-            raise RunError(f"cannot resume: {cfg_path} does not exist (not a run folder?)")
-        on_disk = TrainConfig.load(cfg_path)
-        if on_disk != self.config:
-            raise RunError(f"cannot resume: the configuration differs from the run's {cfg_path}")
-        if not path.exists():
+        ck = read_checkpoint(self.run_dir, self.config)
+        if ck is None:
             return  # killed before the first round finished: start at round 0
-        try:
-            ck = torch.load(path, weights_only=True, map_location="cpu")
-        except Exception as exc:  # truncated zip, bad pickle, ...: name the file, not the internals
-            raise CheckpointError(
-                f"checkpoint {path} is unreadable ({type(exc).__name__}: {str(exc)[:200]}); "
-                "it is corrupt or truncated — delete it to restart the run from round 0"
-            ) from None
-        if not isinstance(ck, dict) or ck.get("format") != CHECKPOINT_FORMAT:
-            raise CheckpointError(f"checkpoint {path} has an unknown format")
-        if ck.get("config") != self.config.to_dict():
-            raise CheckpointError(f"checkpoint {path} belongs to another configuration")
+        path = self.run_dir / CHECKPOINT_NAME
         try:
             self.net.load_state_dict(ck["net"])
             self.optimizer.load_state_dict(ck["optimizer"])
@@ -409,25 +372,20 @@ class Trainer:
 
     # ------------------------------------------------------------------ files
     def _checkpoint(self) -> None:
-        ck = {
-            "format": CHECKPOINT_FORMAT,
-            "round": self.round,
-            "config": self.config.to_dict(),
-            "net": self.net.state_dict(),
-            "optimizer": self.optimizer.state_dict(),
-            "replay": {k: torch.from_numpy(np.ascontiguousarray(v)) for k, v in self.replay.state().items()},
-            "metrics": json.dumps(self.metrics),
-        }
-        _atomic_write_bytes(self.run_dir / "checkpoint.pt", lambda f: torch.save(ck, f))
-        _atomic_write_text(
-            self.run_dir / "metrics.jsonl", "".join(json.dumps(m) + "\n" for m in self.metrics)
+        write_round(
+            self.run_dir,
+            {
+                "round": self.round,
+                "config": self.config.to_dict(),
+                "net": self.net.state_dict(),
+                "optimizer": self.optimizer.state_dict(),
+                "replay": {
+                    k: torch.from_numpy(np.ascontiguousarray(v)) for k, v in self.replay.state().items()
+                },
+            },
+            self.metrics,
+            title=self._title(),
         )
-        try:
-            from pydesc.learn.curves import plot_learning_curve
-
-            plot_learning_curve(self.metrics, self.run_dir / "learning_curve.png", title=self._title())
-        except Exception as exc:  # a plot must never lose a round
-            print(f"pydesc: warning: learning curve not drawn: {exc}")
 
     def _title(self) -> str:
         c = self.config

@@ -1,0 +1,106 @@
+"""Run folders on disk: ``config.json``, ``checkpoint.pt``, ``metrics.jsonl``, ``learning_curve.png``.
+
+Every file is written atomically (a temporary file, fsync, ``os.replace``), so a run killed at any
+moment leaves either the previous round's files or the new ones, never half a file. A checkpoint
+is a plain dict of tensors, numbers and strings read back with ``torch.load(weights_only=True)``
+(no pickled code runs); any problem reading it raises :class:`CheckpointError` naming the file.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import IO, Any
+
+import torch
+
+from pydesc.learn.config import TrainConfig
+
+__all__ = [
+    "CHECKPOINT_FORMAT",
+    "CHECKPOINT_NAME",
+    "CheckpointError",
+    "RunError",
+    "atomic_write_bytes",
+    "atomic_write_text",
+    "read_checkpoint",
+    "start_run_folder",
+    "write_round",
+]
+
+CHECKPOINT_FORMAT = 1
+CHECKPOINT_NAME = "checkpoint.pt"
+
+
+class RunError(RuntimeError):
+    """A run folder that cannot be started or resumed as asked."""
+
+
+class CheckpointError(RunError):
+    """A checkpoint that is missing, truncated, corrupt or from another run."""
+
+
+def atomic_write_bytes(path: Path, write: Callable[[IO[bytes]], Any]) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as f:
+        write(f)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    atomic_write_bytes(path, lambda f: f.write(text.encode()))
+
+
+def start_run_folder(run_dir: Path, config: TrainConfig) -> None:
+    """Create ``run_dir`` with its ``config.json``; refuse a folder that already holds a run."""
+    if (run_dir / CHECKPOINT_NAME).exists() or (run_dir / "metrics.jsonl").exists():
+        raise RunError(
+            f"run folder {run_dir} already holds a run; pass --resume to continue it or choose another folder"
+        )
+    run_dir.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(run_dir / "config.json", json.dumps(config.to_dict(), indent=2) + "\n")
+
+
+def read_checkpoint(run_dir: Path, config: TrainConfig) -> dict[str, Any] | None:
+    """The latest checkpoint of the run in ``run_dir`` (``None`` if no round has finished), after
+    checking that the folder's ``config.json`` and the checkpoint both belong to ``config``."""
+    cfg_path = run_dir / "config.json"
+    if not cfg_path.exists():
+        raise RunError(f"cannot resume: {cfg_path} does not exist (not a run folder?)")
+    if TrainConfig.load(cfg_path) != config:
+        raise RunError(f"cannot resume: the configuration differs from the run's {cfg_path}")
+    path = run_dir / CHECKPOINT_NAME
+    if not path.exists():
+        return None
+    try:
+        ck = torch.load(path, weights_only=True, map_location="cpu")
+    except Exception as exc:  # truncated zip, bad pickle, ...: name the file, not the internals
+        raise CheckpointError(
+            f"checkpoint {path} is unreadable ({type(exc).__name__}: {str(exc)[:200]}); "
+            "it is corrupt or truncated — delete it to restart the run from round 0"
+        ) from None
+    if not isinstance(ck, dict) or ck.get("format") != CHECKPOINT_FORMAT:
+        raise CheckpointError(f"checkpoint {path} has an unknown format")
+    if ck.get("config") != config.to_dict():
+        raise CheckpointError(f"checkpoint {path} belongs to another configuration")
+    if not isinstance(ck.get("round"), int) or not isinstance(ck.get("metrics"), str):
+        raise CheckpointError(f"checkpoint {path} lacks its round index or metrics")
+    return ck
+
+
+def write_round(run_dir: Path, state: dict[str, Any], metrics: Sequence[dict[str, Any]], title: str) -> None:
+    """Checkpoint ``state`` (network, optimizer, replay, round, config), then rewrite
+    ``metrics.jsonl`` from ``metrics`` and redraw ``learning_curve.png``."""
+    ck = {"format": CHECKPOINT_FORMAT, **state, "metrics": json.dumps(list(metrics))}
+    atomic_write_bytes(run_dir / CHECKPOINT_NAME, lambda f: torch.save(ck, f))
+    atomic_write_text(run_dir / "metrics.jsonl", "".join(json.dumps(m) + "\n" for m in metrics))
+    try:
+        from pydesc.learn.curves import plot_learning_curve
+
+        plot_learning_curve(metrics, run_dir / "learning_curve.png", title=title)
+    except Exception as exc:  # a plot must never lose a round
+        print(f"pydesc: warning: learning curve not drawn: {exc}")
