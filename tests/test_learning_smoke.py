@@ -6,7 +6,7 @@ batch 32 per round, 30 candidate samples per scene (a few minutes on the 2-core 
 
 What such a budget learns, measured (BENCHMARKS.md "Learning"): the *orientation* of the place —
 which place family and which twin of a grasp leave the bottle upright — long before the exact
-place height (most of its failures are places a centimetre or two too low, i.e. collisions). So
+place height (most of its failures are places too low, i.e. collisions with the table). So
 the test asserts, over the same 60 test scenes for both policies:
 
 * the learned greedy policy leaves the object upright (tilt ≤ 20°, whatever the height) in at
