@@ -11,9 +11,9 @@ Presets (:data:`PRESETS`):
   25k replay (50k multi-step), 5000 SGD steps of batch 32, lr 2.5e-4 halved every 1000 steps and
   reset each round, momentum 0.9, weight decay 5e-4, ε 1.0 → 0.10 by 0.05 per round (0.05
   multi-step) and 0 for the last 5 rounds, γ 1 (0.98 multi-step).
-* ``fast`` — for this 2-core CPU (chosen by measurement, see BENCHMARKS.md "Learning"): fewer,
-  shorter rounds and Adam instead of SGD with momentum, which reaches the same loss in far fewer
-  steps on this small network.
+* ``fast`` — a 31-minute budget for this 2-core CPU (10 rounds of 2000 episodes, 800 Adam steps
+  each). Measured: it does **not** learn yet — it collapses once ε is small (BENCHMARKS.md
+  "Learning"); it is the starting point for issue 6's search, not a recommendation.
 * ``demo`` — the README's ``pydesc demo`` (a few minutes).
 * ``tiny`` — a CI smoke budget.
 """
@@ -226,6 +226,8 @@ _MULTI_STEP_PAPER = {"rounds": 150, "gamma": 0.98, "replay_size": 50_000, "eps_m
 
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
+    # NOT WORKING YET (BENCHMARKS.md "Learning": 0.00 on test bottles after all 10 rounds; it
+    # collapses onto too-low places once ε <= 0.1). Kept as the measured starting point.
     # For this 2-core CPU (BENCHMARKS.md "Learning"): twice the paper's episodes per round (50
     # scenes × 40: with scene reuse an episode costs ~1 ms, and successes are rare, 1.8 % at ε = 1)
     # but 800 Adam steps instead of 5000 SGD steps (SGD runs ~7 steps/s here, so the paper's round
