@@ -47,6 +47,7 @@ def run_learning_demo(
     ``episodes`` test scenes, write ``results.md``, ``results.json`` and ``learning_curve.png``."""
     from pydesc.evaluation import evaluate_many
     from pydesc.learn.config import preset
+    from pydesc.learn.episodes import env_kwargs
     from pydesc.learn.policy import QPolicy
     from pydesc.learn.sarsa import Trainer
     from pydesc.policies import UniformRandomPolicy
@@ -60,7 +61,7 @@ def run_learning_demo(
     summary = trainer.train()
     t_train = time.perf_counter() - t0
     trainer_net = trainer.net
-    overrides = {k: v for k, v in config.env_overrides().items() if k != "split"}
+    overrides = {k: v for k, v in env_kwargs(trainer.env_json).items() if k != "split"}
     comparison = evaluate_many(
         [QPolicy(trainer_net, name=f"learned ({preset_name} preset)"), UniformRandomPolicy()],
         "two-step-isolation",

@@ -210,17 +210,6 @@ class TrainConfig:
             raise ConfigError(f"config file {path} is not valid JSON: {exc}") from None
         return cls.from_dict(data)
 
-    def env_overrides(self) -> dict[str, Any]:
-        """Keyword overrides for :func:`pydesc.envs.make` (descriptor and pool included)."""
-        from pydesc.geometry import DescriptorConfig
-
-        out: dict[str, Any] = dict(self.env)
-        out["descriptor"] = DescriptorConfig(volume=self.descriptor_volume, unknown_space=self.unknown_space)  # type: ignore[arg-type]
-        if self.object_seeds is not None:
-            start, count = self.object_seeds
-            out["pool"] = tuple(range(start, start + count))
-        return out
-
 
 _MULTI_STEP_PAPER = {"rounds": 150, "gamma": 0.98, "replay_size": 50_000, "eps_min": 0.05}
 

@@ -67,12 +67,6 @@ class ImageStore:
             if self.refs[slot] == 0:
                 self._free.append(int(slot))
 
-    def release_unreferenced(self, slots: list[int]) -> None:
-        """Free slots that were added but never referenced (e.g. an image of a discarded episode)."""
-        for slot in slots:
-            if self.refs[slot] == 0 and slot not in self._free:
-                self._free.append(slot)
-
     def gather(self, slots: NDArray[np.int64]) -> NDArray[np.uint8]:
         """Images of ``slots`` (zeros for −1), one array ``(len(slots), C, R, R)``."""
         out = self.data[np.maximum(slots, 0)]

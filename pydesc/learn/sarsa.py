@@ -296,8 +296,6 @@ class Trainer:
                     nx_vec = None if last else ep.vectors[t + 1]
                     self.replay.add(x_img, ep.vectors[t], ep.rewards[t], last, nx_img, nx_vec)
                     added += 1
-            # Images of this unit evicted within the same call (tiny replays) were never freed.
-            self.replay.images.release_unreferenced(list(slots.values()))
         return added
 
     def _q_of(self, slots: np.ndarray, vecs: np.ndarray) -> np.ndarray:
@@ -412,10 +410,3 @@ class Trainer:
         plain = copy.deepcopy(self.net).cpu()
         plain.to(memory_format=torch.contiguous_format)  # type: ignore[call-overload]  # portable layout
         return save_weights(path, plain, meta, half=half)
-
-
-def load_config_for(run_dir: str | Path) -> TrainConfig:
-    path = Path(run_dir) / "config.json"
-    if not path.exists():
-        raise ConfigError(f"{path} does not exist: is {run_dir} a run folder?")
-    return TrainConfig.load(path)
