@@ -183,7 +183,11 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
 def add_eval(sub) -> None:
     p = sub.add_parser("eval", help="greedy evaluation of trained weights (success, 95%% interval, failures)")
-    p.add_argument("--weights", default=None, help="a weights file (pydesc train writes RUN/weights.pt)")
+    p.add_argument(
+        "--weights",
+        default=None,
+        help="a weights file (pydesc train writes RUN/weights.pt) or a shipped name (bottle-clutter ...)",
+    )
     p.add_argument("--run", default=None, help="a run folder (uses its weights.pt)")
     p.add_argument("--descriptor-volume", default=None, choices=["standard", "large"])
     p.add_argument("--unknown-space", default=None, action=argparse.BooleanOptionalAction)
@@ -195,6 +199,7 @@ def cmd_baseline(args: argparse.Namespace) -> int:
     from pydesc.evaluation.harness import evaluate
 
     policy: Any
+    env_id = args.env or "two-step-isolation"
     if args.policy == "random":
         from pydesc.policies import UniformRandomPolicy
 
@@ -202,8 +207,7 @@ def cmd_baseline(args: argparse.Namespace) -> int:
     else:
         from pydesc.baselines.shape_primitives import ShapePrimitivesPolicy
 
-        policy = ShapePrimitivesPolicy()
-    env_id = args.env or "two-step-isolation"
+        policy = ShapePrimitivesPolicy.for_env(env_id)  # k-means k = 1 in isolation, 7 in clutter
     category = args.category or ("mug" if env_id.startswith("multi-step") else "bottle")
     result = evaluate(
         policy,
@@ -260,5 +264,7 @@ def add_plan(sub) -> None:
 
 
 def add_learning_commands(sub) -> None:
-    for add in (add_train, add_eval, add_baseline, add_plot, add_plan):
+    from pydesc.cli_reproduce import add_reproduce
+
+    for add in (add_train, add_eval, add_baseline, add_plot, add_plan, add_reproduce):
         add(sub)

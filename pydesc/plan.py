@@ -52,7 +52,13 @@ from pydesc.geometry import (
     sample_grasp_candidates,
 )
 from pydesc.learn.networks import TwoStepQNet
-from pydesc.learn.weights import WeightsError, WeightsMetadata, check_compatible, load_weights
+from pydesc.learn.weights import (
+    WeightsError,
+    WeightsMetadata,
+    check_compatible,
+    load_weights,
+    resolve_weights,
+)
 from pydesc.pointclouds import cloud_from_views, load_views
 from pydesc.sim.physics import PhysicsConfig
 from pydesc.sim.places import PLACE_FAMILIES, hand_clears_table, two_step_place_set
@@ -284,7 +290,7 @@ def plan(
             result["place"] = {**_slot_json(slots[j]), "q": float(place_q[j]), "for_grasp": best}
             result["place"].update(_pose_json(place_poses[j]))
     result["metadata"] = {
-        "weights_file": str(Path(weights_path).resolve()),
+        "weights_file": str(resolve_weights(weights_path).resolve()),
         "weights": meta.to_dict(),
         "descriptor": json.loads(json.dumps(asdict(config))),
         "inputs": sources,
@@ -324,7 +330,11 @@ def _parser() -> _Parser:
         help="T_world_camera of each CLOUD, in order: .json/.npy file or 16 comma-separated numbers "
         "(row-major; write --pose=-1,0,... when the first number is negative)",
     )
-    p.add_argument("--weights", required=True, help="weights file written by pydesc (save_weights)")
+    p.add_argument(
+        "--weights",
+        required=True,
+        help="weights file written by pydesc, or a shipped name (bottle-clutter, mug-clutter)",
+    )
     p.add_argument("--top-k", type=int, default=10, help="grasps listed in the output (default 10)")
     p.add_argument("--out", help="write the plan here (JSON); default: stdout")
     p.add_argument("--seed", type=int, default=0, help="candidate sampling seed (default 0)")

@@ -247,6 +247,39 @@ class TwoStepEnv:
             return self._grasp(_check_action(action, len(self._data.candidates), "grasp"))
         return self._place(_check_action(action, len(self._data.place_ids), "place"))
 
+    def all_place_rewards(self) -> np.ndarray:
+        """Hindsight labels (privileged; for training with ``place_labels="all"``): the reward every
+        place of the 42-pose set would give the held grasp, ``(42,)`` float32, NaN for the slots
+        whose hand hits the table in this scene. Only in the place phase; the episode is not
+        changed (the oracles are geometric checks or simulate in a copy, and memoize, so the place
+        then taken costs nothing more)."""
+        episode = self._episode
+        if episode is None or episode.phase != PHASE_PLACE or episode.grasp is None:
+            raise RuntimeError("TwoStepEnv.all_place_rewards: only while an object is held (place phase)")
+        return self._place_rewards(episode.grasp)
+
+    def hindsight_grasp(self, index: int) -> np.ndarray | None:
+        """Hindsight labels of candidate ``index`` of the current scene without playing it
+        (privileged, for training): :meth:`all_place_rewards` had it been grasped, or None if the
+        grasp fails. The running episode is not changed."""
+        data = self.data
+        index = _check_action(index, len(data.candidates), "grasp")
+        out = data.grasp_oracle.outcome(data.candidates.poses[index], self.config.grasp_mode)
+        if not out.success or out.T_hand_object is None or not np.isfinite(out.T_hand_object).all():
+            return None
+        return self._place_rewards(out)
+
+    def _place_rewards(self, grasp: GraspOutcome) -> np.ndarray:
+        data = self.data
+        assert grasp.object_index is not None and grasp.T_hand_object is not None
+        rewards = np.full(PLACE_SET_SIZE, np.nan, np.float32)
+        for k, place_id in enumerate(data.place_ids):
+            out = data.place_oracle.outcome(
+                grasp.object_index, grasp.T_hand_object, data.place_poses[k], self.config.place_mode
+            )
+            rewards[int(place_id)] = out.reward
+        return rewards
+
     # ------------------------------------------------------------------ internals
     def _next_scene(self) -> int:
         """Build the next usable scene; returns how many draws were skipped on the way."""

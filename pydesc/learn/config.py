@@ -31,6 +31,7 @@ __all__ = ["PRESETS", "ConfigError", "TrainConfig", "preset"]
 ENV_IDS = ("two-step-isolation", "two-step-clutter", "multi-step-isolation")
 OPTIMIZERS = ("sgd", "adam")
 BACKENDS = ("local", "ray")
+PLACE_LABELS = ("taken", "all")
 
 # Environment config fields a run may set (all JSON values); others keep the env's defaults.
 ENV_OVERRIDE_KEYS = frozenset(
@@ -55,6 +56,14 @@ class TrainConfig:
     """Ours: 15-channel descriptors with unknown space."""
     object_seeds: tuple[int, int] | None = None
     """Train on generator seeds ``(start, count)`` instead of the paper's train pool."""
+    place_labels: str = "taken"
+    """``taken`` (paper: each episode's place is the only one labelled, Sarsa on its transitions) or
+    ``all`` (ours, two-step only: hindsight labels — the simulator also reports what every other
+    place would have given the held grasp, and the grasp is valued by the best place; see
+    :class:`pydesc.learn.replay.AllPlacesMemory`). ``replay_size`` then counts grasp records."""
+    hindsight_grasps: int = 0
+    """With ``place_labels="all"``: per scene and round, also label this many random candidates
+    that no episode chose (more grasp records per scene build; 0 = only the episodes' grasps)."""
     rounds: int = 70
     scenes_per_round: int = 50
     episodes_per_scene: int = 20
@@ -108,6 +117,25 @@ class TrainConfig:
             )
         if "max_actions" in self.env and not self.multi_step:
             raise ConfigError("invalid config `env.max_actions`: only the multi-step environment has it")
+        if self.place_labels not in PLACE_LABELS:
+            raise ConfigError(
+                f"invalid config `place_labels`: {self.place_labels!r}; want one of {PLACE_LABELS}"
+            )
+        if self.place_labels == "all" and self.multi_step:
+            raise ConfigError(
+                "invalid config `place_labels`: 'all' is for the two-step environments only "
+                "(multi-step places change the scene)"
+            )
+        if (
+            isinstance(self.hindsight_grasps, bool)
+            or not isinstance(self.hindsight_grasps, int)
+            or self.hindsight_grasps < 0
+        ):
+            raise ConfigError(
+                f"invalid config `hindsight_grasps`: expected an integer >= 0, got {self.hindsight_grasps!r}"
+            )
+        if self.hindsight_grasps and self.place_labels != "all":
+            raise ConfigError("invalid config `hindsight_grasps`: needs place_labels = 'all'")
         if self.descriptor_volume not in ("standard", "large"):
             raise ConfigError(
                 f"invalid config `descriptor_volume`: {self.descriptor_volume!r}; want standard or large"
@@ -237,6 +265,29 @@ PRESETS: dict[str, dict[str, Any]] = {
         "probe_episodes": 20,
         "workers": 2,
     },
+    # Ours, for this 2-core CPU (issue 6; BENCHMARKS.md "Learning"): hindsight place labels — every
+    # held grasp is labelled with the reward of all 42 places, and 20 unchosen candidates per scene
+    # are labelled too — so one image-branch pass per SGD sample teaches 43 outputs. 12 rounds of
+    # 50 scenes × 20 episodes, 1000 Adam steps each, ε 1.0 → 0.1 by 0.1, a last greedy round:
+    # ~2.5 min per round here. Multi-step runs keep the paper's Sarsa labels (places move objects).
+    "laptop": {
+        "place_labels": "all",
+        "hindsight_grasps": 20,
+        "rounds": 12,
+        "scenes_per_round": 50,
+        "episodes_per_scene": 20,
+        "replay_size": 20_000,
+        "sgd_steps": 1000,
+        "optimizer": "adam",
+        "lr": 1e-3,
+        "lr_halving_steps": 500,
+        "weight_decay": 0.0,
+        "eps_step": 0.1,
+        "eps_min": 0.1,
+        "greedy_last_rounds": 1,
+        "probe_episodes": 20,
+        "workers": 2,
+    },
     # The README's `pydesc demo`, the budget of tests/test_learning_smoke.py: a random round and an
     # ε = 0.7 round of 1000 episodes, 600 Adam steps each, 30 samples per scene (fewer candidates:
     # the greedy argmax is less at the mercy of an early network's errors). ~2–3 min of training
@@ -288,6 +339,10 @@ def preset(name: str, env_id: str = "two-step-isolation", **changes: Any) -> Tra
     if env_id.startswith("multi-step") and name == "paper":
         values.update(_MULTI_STEP_PAPER)
     values.update(PRESETS[name])
+    if env_id.startswith("multi-step"):
+        # Hindsight place labels are two-step only (a multi-step place moves the object).
+        values.pop("place_labels", None)
+        values.pop("hindsight_grasps", None)
     values["env"] = {"category": category, **PRESETS[name].get("env", {})}
     values.update(changes)
     return TrainConfig(**values)

@@ -45,6 +45,12 @@ class UnitSpec:
     epsilon: float
     weights_key: str = ""
     """Identifies the network version (the worker reloads its copy when this changes)."""
+    all_places: bool = False
+    """Two-step only: also record the reward of every place for each held grasp (hindsight labels,
+    ``TrainConfig.place_labels == "all"``)."""
+    hindsight_grasps: int = 0
+    """Two-step with ``all_places``: also label this many random candidates of the scene that no
+    episode chose (:meth:`pydesc.envs.two_step.TwoStepEnv.hindsight_grasp`)."""
 
 
 @dataclass
@@ -59,6 +65,9 @@ class EpisodeRecord:
     discarded: bool = False
     temporary_places: int = 0
     object_ids: tuple[str, ...] = ()
+    place_rewards: NDArray[np.float32] | None = None
+    """With ``UnitSpec.all_places``: the reward of each of the 42 places for the held grasp (NaN =
+    not available in this scene); None when no grasp was held."""
 
 
 @dataclass
@@ -67,6 +76,9 @@ class UnitResult:
     images: dict[int, NDArray[np.uint8]]
     episodes: list[EpisodeRecord]
     skipped_scenes: int = 0
+    hindsight: list[tuple[int, NDArray[np.float32] | None]] = field(default_factory=list)
+    """``(image key, place rewards or None for a failed grasp)`` of the unchosen candidates
+    labelled in hindsight (``UnitSpec.hindsight_grasps``)."""
 
 
 def env_kwargs(env_json: str) -> dict[str, Any]:
@@ -125,8 +137,26 @@ def run_unit(spec: UnitSpec, net: TwoStepQNet | MultiStepQNet | None, in_worker:
         for e in range(spec.episodes):
             obs, info = env.reset(seed=spec.unit_seed) if e == 0 else env.reset()
             skipped += int(info.get("skipped_scenes", 0))
-            episodes.append(_episode(env, obs, info, spec.epsilon, rng, scorer, multi, images, key_of, alive))
-    return UnitResult(spec, images, episodes, skipped)
+            episodes.append(_episode(env, obs, info, spec, rng, scorer, multi, images, key_of, alive))
+        hindsight = [] if multi or not spec.all_places else _hindsight(env, spec, rng, images, key_of)
+    return UnitResult(spec, images, episodes, skipped, hindsight)
+
+
+def _hindsight(env, spec: UnitSpec, rng, images: dict, key_of: dict) -> list:
+    """Hindsight labels of ``spec.hindsight_grasps`` random candidates no episode of the unit chose."""
+    data = env.data
+    cset = id(data.candidates.poses)
+    unchosen = [i for i in range(len(data.candidates)) if (cset, i) not in key_of]
+    if not unchosen or spec.hindsight_grasps == 0:
+        return []
+    picks = rng.choice(unchosen, size=min(spec.hindsight_grasps, len(unchosen)), replace=False)
+    out = []
+    for i in sorted(int(p) for p in picks):
+        key = len(images)
+        key_of[(cset, i)] = key
+        images[key] = np.array(data.descriptors[i], dtype=np.uint8)
+        out.append((key, env.hindsight_grasp(i)))
+    return out
 
 
 def _image_key(obs: dict[str, Any], index: int, images: dict, key_of: dict) -> int:
@@ -140,7 +170,8 @@ def _image_key(obs: dict[str, Any], index: int, images: dict, key_of: dict) -> i
     return k
 
 
-def _episode(env, obs, info, epsilon, rng, scorer, multi, images, key_of, alive) -> EpisodeRecord:  # noqa: PLR0913
+def _episode(env, obs, info, spec, rng, scorer, multi, images, key_of, alive) -> EpisodeRecord:  # noqa: PLR0913
+    epsilon = spec.epsilon
     rec = EpisodeRecord(object_ids=tuple(info.get("object_ids", ())))
     held_key = ZERO_KEY
     while True:
@@ -167,6 +198,8 @@ def _episode(env, obs, info, epsilon, rng, scorer, multi, images, key_of, alive)
         rec.rewards.append(float(reward))
         if grasp_phase and info.get("grasp_success"):
             held_key = key
+            if spec.all_places and not multi and not terminated:
+                rec.place_rewards = env.all_place_rewards()
         if info.get("action_kind") == "place" and not terminated:
             rec.temporary_places += 1
         if terminated or truncated:

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["ImageStore", "ReplayMemory"]
+__all__ = ["AllPlacesMemory", "ImageStore", "ReplayMemory"]
 
 ZERO_IMAGE = -1
 """Slot value meaning "the all-zero image" (nothing held, or a place action's image)."""
@@ -178,6 +178,90 @@ class ReplayMemory:
         mem = cls(capacity, n_images, vector_dim, images.image_shape)
         mem.images = images
         for name in ("x_img", "x_vec", "reward", "done", "nx_img", "nx_vec"):
+            setattr(mem, name, np.array(state[name], copy=True))
+        mem.size, mem.cursor, mem.total_added = size, cursor, total
+        return mem
+
+
+class AllPlacesMemory:
+    """The newest ``capacity`` two-step *grasp records* with hindsight place labels (ours:
+    ``TrainConfig.place_labels == "all"``).
+
+    A record is one episode's chosen grasp: its descriptor (by slot in :attr:`images`), whether the
+    grasp held the object, and — if it did — the reward each of the ``n_places`` places would have
+    given (``valid`` False where a place's hand hits the table). The network's grasp afterstate
+    is trained toward ``γ·max`` over the valid places of the pre-round network's place values (the
+    value of the greedy place that follows), every place afterstate toward its observed reward.
+    """
+
+    def __init__(self, capacity: int, n_places: int, image_shape: tuple[int, ...]) -> None:
+        if capacity < 1:
+            raise ValueError(f"invalid argument `capacity`: expected >= 1, got {capacity}")
+        self.capacity = int(capacity)
+        self.n_places = int(n_places)
+        self.images = ImageStore(image_shape, initial=min(1024, capacity))
+        self.image = np.full(capacity, ZERO_IMAGE, np.int64)
+        self.held = np.zeros(capacity, bool)
+        self.place_reward = np.zeros((capacity, n_places), np.float32)
+        self.valid = np.zeros((capacity, n_places), bool)
+        self.size = 0
+        self.cursor = 0
+        self.total_added = 0
+
+    def __len__(self) -> int:
+        return self.size
+
+    @property
+    def nbytes(self) -> int:
+        arrays = (self.image, self.held, self.place_reward, self.valid)
+        return self.images.nbytes + sum(a.nbytes for a in arrays)
+
+    def add(self, image_slot: int, place_rewards: NDArray[np.float32] | None) -> None:
+        """Append one grasp record (``place_rewards`` None = the grasp failed), evicting the oldest."""
+        if place_rewards is not None and np.shape(place_rewards) != (self.n_places,):
+            raise ValueError(
+                f"AllPlacesMemory.add: expected {self.n_places} place rewards, got shape "
+                f"{np.shape(place_rewards)}"
+            )
+        i = self.cursor
+        if self.size == self.capacity:
+            self.images.decref(self.image[i : i + 1])
+        self.image[i] = image_slot
+        self.images.incref(self.image[i : i + 1])
+        if place_rewards is None:
+            self.held[i] = False
+            self.valid[i] = False
+            self.place_reward[i] = 0.0
+        else:
+            rewards = np.asarray(place_rewards, np.float32)
+            self.held[i] = True
+            self.valid[i] = np.isfinite(rewards)
+            self.place_reward[i] = np.where(self.valid[i], rewards, 0.0)
+        self.cursor = (i + 1) % self.capacity
+        self.size = min(self.size + 1, self.capacity)
+        self.total_added += 1
+
+    def state(self) -> dict[str, Any]:
+        return {
+            "meta_all_places": np.array(
+                [self.capacity, self.n_places, self.size, self.cursor, self.total_added]
+            ),
+            "image": self.image,
+            "held": self.held,
+            "place_reward": self.place_reward,
+            "valid": self.valid,
+            **{f"images_{k}": v for k, v in self.images.state().items()},
+        }
+
+    @classmethod
+    def from_state(cls, state: dict[str, Any]) -> AllPlacesMemory:
+        if "meta_all_places" not in state:
+            raise ValueError("the checkpoint's replay is not an all-places memory")
+        capacity, n_places, size, cursor, total = (int(v) for v in state["meta_all_places"])
+        images = ImageStore.from_state({k[7:]: state[k] for k in state if k.startswith("images_")})
+        mem = cls(capacity, n_places, images.image_shape)
+        mem.images = images
+        for name in ("image", "held", "place_reward", "valid"):
             setattr(mem, name, np.array(state[name], copy=True))
         mem.size, mem.cursor, mem.total_added = size, cursor, total
         return mem

@@ -41,7 +41,7 @@ from pydesc.learn.config import ConfigError, TrainConfig
 from pydesc.learn.episodes import UnitResult, UnitSpec
 from pydesc.learn.networks import MultiStepQNet, TwoStepQNet
 from pydesc.learn.policy import image_features, inference_copy
-from pydesc.learn.replay import ReplayMemory
+from pydesc.learn.replay import AllPlacesMemory, ReplayMemory
 from pydesc.learn.rollouts import make_rollouts
 from pydesc.learn.runs import (
     CHECKPOINT_NAME,
@@ -96,6 +96,7 @@ class Trainer:
         # kernels (BENCHMARKS.md "Learning").
         self.net.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
         self.multi = config.multi_step
+        self.all_places = config.place_labels == "all"
         self.optimizer = self._make_optimizer()
         self.replay = self._make_replay()
         self.metrics: list[dict[str, Any]] = []
@@ -123,8 +124,12 @@ class Trainer:
             self.net.parameters(), lr=c.lr, momentum=c.momentum, weight_decay=c.weight_decay
         )
 
-    def _make_replay(self) -> ReplayMemory:
+    def _make_replay(self) -> ReplayMemory | AllPlacesMemory:
         c = self.config
+        if self.all_places:
+            from pydesc.envs.scenes import PLACE_SET_SIZE
+
+            return AllPlacesMemory(c.replay_size, PLACE_SET_SIZE, (c.channels, 60, 60))
         n_images = 2 if self.multi else 1
         if self.multi:
             assert isinstance(self.net, MultiStepQNet)
@@ -158,7 +163,8 @@ class Trainer:
         try:
             self.net.load_state_dict(ck["net"])
             self.optimizer.load_state_dict(ck["optimizer"])
-            self.replay = ReplayMemory.from_state({k: v.numpy() for k, v in ck["replay"].items()})
+            memory = AllPlacesMemory if self.all_places else ReplayMemory
+            self.replay = memory.from_state({k: v.numpy() for k, v in ck["replay"].items()})
         except (KeyError, RuntimeError, ValueError) as exc:
             raise CheckpointError(f"checkpoint {path} is inconsistent: {str(exc)[:200]}") from None
         self.round = int(ck["round"])
@@ -204,6 +210,8 @@ class Trainer:
                 episodes,
                 eps,
                 weights_key=f"round{round_index}",
+                all_places=self.all_places and stream == 0,
+                hindsight_grasps=c.hindsight_grasps if stream == 0 else 0,
             )
             for u in range(count)
         ]
@@ -273,7 +281,10 @@ class Trainer:
 
     # ------------------------------------------------------------------ replay
     def _add(self, results: list[UnitResult]) -> int:
-        """Sarsa transitions of every usable episode, in unit then episode order."""
+        """Sarsa transitions (or all-places grasp records) of every usable episode, in unit then
+        episode order."""
+        if isinstance(self.replay, AllPlacesMemory):
+            return self._add_all_places(results, self.replay)
         added = 0
         for res in results:
             slots: dict[int, int] = {}
@@ -297,6 +308,75 @@ class Trainer:
                     self.replay.add(x_img, ep.vectors[t], ep.rewards[t], last, nx_img, nx_vec)
                     added += 1
         return added
+
+    def _add_all_places(self, results: list[UnitResult], memory: AllPlacesMemory) -> int:
+        added = 0
+        for res in results:
+            slots: dict[int, int] = {}
+            for ep in res.episodes:
+                if ep.discarded or not ep.image_keys:
+                    continue
+                key = ep.image_keys[0][0]
+                if key not in slots:
+                    slots[key] = memory.images.add(res.images[key])
+                memory.add(slots[key], ep.place_rewards)
+                added += 1
+            for key, rewards in res.hindsight:
+                memory.add(memory.images.add(res.images[key]), rewards)
+                added += 1
+        return added
+
+    def _afterstate_table(self) -> torch.Tensor:
+        """``(1 + P, 44)``: the grasp afterstate ``[1, 0, 0…]`` then place ``k``'s ``[0, 1, e_k]``."""
+        assert isinstance(self.replay, AllPlacesMemory)
+        n_places = self.replay.n_places
+        table = torch.zeros((1 + n_places, 2 + n_places))
+        table[0, 0] = 1.0
+        table[1:, 1] = 1.0
+        table[1:, 2:] = torch.eye(n_places)
+        return table
+
+    def _label_all_places(self, memory: AllPlacesMemory) -> np.ndarray:
+        """Grasp targets: ``γ·`` the best reward observed over the record's valid places (0 for a
+        grasp that failed). Observed, not the network's ``max`` over its own place values: that
+        bootstrapped target overestimates (the max of noisy estimates), and a greedy grasp choice
+        then seeks out the most overestimated candidates — measured: greedy probe 0.50 after the
+        first round, 0.00 after the next two (BENCHMARKS.md "Learning")."""
+        n = len(memory)
+        rewards = np.where(memory.valid[:n], memory.place_reward[:n], 0.0)
+        best = rewards.max(axis=1) if n else np.zeros(0)
+        return (self.config.gamma * np.where(memory.held[:n], best, 0.0)).astype(np.float32)
+
+    def _sgd_all_places(self, labels: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Each step: ``batch_size`` grasp records, one image-branch pass each, the head on the
+        grasp afterstate and all places; loss = grasp error² + mean place error² over valid places."""
+        c, m, net = self.config, self.replay, self.net
+        assert isinstance(m, AllPlacesMemory) and isinstance(net, TwoStepQNet)
+        dev = self.device
+        table = self._afterstate_table().to(dev)
+        k = len(table)
+        n = len(m)
+        net.train()
+        losses = np.zeros(c.sgd_steps)
+        for step in range(c.sgd_steps):
+            lr = c.lr * 0.5 ** (step // c.lr_halving_steps)
+            for group in self.optimizer.param_groups:
+                group["lr"] = lr
+            idx = rng.integers(n, size=c.batch_size)
+            images = torch.from_numpy(m.images.gather(m.image[idx])).to(dev)
+            feats = net.image_features(images)
+            q = net.head(feats.repeat_interleave(k, 0), table.repeat(len(idx), 1)).view(len(idx), k)
+            y_grasp = torch.from_numpy(labels[idx]).to(dev)
+            y_place = torch.from_numpy(m.place_reward[idx]).to(dev)
+            valid = torch.from_numpy(m.valid[idx]).to(dev).float()
+            place_err = ((q[:, 1:] - y_place) ** 2 * valid).sum(1) / valid.sum(1).clamp(min=1.0)
+            loss = torch.mean((q[:, 0] - y_grasp) ** 2 + place_err)
+            self.optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            self.optimizer.step()
+            losses[step] = float(loss.detach())
+        net.eval()
+        return losses
 
     def _q_of(self, slots: np.ndarray, vecs: np.ndarray) -> np.ndarray:
         """Q of inputs given by image slots ``(N, n_images)`` and vectors, features per unique slot
@@ -331,6 +411,9 @@ class Trainer:
     def label(self) -> np.ndarray:
         """Targets of every stored transition (ring order) with the current network."""
         m, gamma = self.replay, self.config.gamma
+        if isinstance(m, AllPlacesMemory):
+            self.net.eval()
+            return self._label_all_places(m)
         n = len(m)
         y = m.reward[:n].astype(np.float64).copy()
         live = np.nonzero(~m.done[:n])[0]
@@ -341,7 +424,10 @@ class Trainer:
 
     def sgd(self, labels: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """``sgd_steps`` minibatch steps on the squared error; returns the loss of each step."""
+        if self.all_places:
+            return self._sgd_all_places(labels, rng)
         c, m, net = self.config, self.replay, self.net
+        assert isinstance(m, ReplayMemory)
         n = len(m)
         net.train()
         losses = np.zeros(c.sgd_steps)

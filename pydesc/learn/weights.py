@@ -17,6 +17,11 @@ float32. ``metadata`` is :class:`WeightsMetadata`: network kind, channels, vecto
 descriptor configuration the network was trained on, category, scenario and free provenance.
 Every failure to read or check a file raises :class:`WeightsError` (a ``ValueError``) whose message
 names the file and says what is wrong.
+
+**Shipped weights.** Trained fp16 networks ship in ``pydesc/assets/weights/<name>.pt``
+(:func:`shipped_weights`); :func:`load_weights` accepts such a name wherever a path is expected,
+so ``pydesc eval --weights bottle-clutter`` and ``pydesc plan ... --weights mug-clutter`` work
+without training first. How each was trained is in its metadata's provenance and in README.md.
 """
 
 from __future__ import annotations
@@ -45,8 +50,33 @@ __all__ = [
     "check_compatible",
     "descriptor_from_dict",
     "load_weights",
+    "resolve_weights",
     "save_weights",
+    "shipped_weights",
 ]
+
+SHIPPED_DIR = Path(__file__).resolve().parent.parent / "assets" / "weights"
+"""Where the package's trained weights live."""
+
+
+def shipped_weights() -> dict[str, Path]:
+    """Name → file of every weights file shipped with the package (``pydesc/assets/weights``)."""
+    return {p.stem: p for p in sorted(SHIPPED_DIR.glob("*.pt"))} if SHIPPED_DIR.is_dir() else {}
+
+
+def resolve_weights(path: str | os.PathLike[str]) -> Path:
+    """``path`` itself if it is a file, else the shipped weights of that name; otherwise
+    :class:`WeightsError` listing the shipped names."""
+    p = Path(path)
+    if p.is_file():
+        return p
+    shipped = shipped_weights()
+    if str(path) in shipped:
+        return shipped[str(path)]
+    raise WeightsError(
+        f"weights file {str(path)!r} does not exist (shipped weights: {sorted(shipped) or 'none'})"
+    )
+
 
 FORMAT_NAME = "pydesc-weights"
 FORMAT_VERSION = 1
@@ -281,8 +311,9 @@ def _load_state(net: nn.Module, state: dict[str, torch.Tensor], where: str) -> N
 def load_weights(path: str | os.PathLike[str]) -> tuple[nn.Module, WeightsMetadata]:
     """The network (float32, eval mode) and metadata stored in ``path``; :class:`WeightsError`
     for a missing, truncated or corrupt file, another format version, an unknown network kind or a
-    state dict that does not fit the network the metadata describes."""
-    path = Path(path)
+    state dict that does not fit the network the metadata describes. ``path`` may also be the
+    name of shipped weights (:func:`shipped_weights`)."""
+    path = resolve_weights(path)
     where = f"weights file {str(path)!r}"
     payload = _read_payload(path)
     metadata = _metadata_from_dict(payload["metadata"], where)

@@ -1,0 +1,137 @@
+"""Evaluated cells, reused when their JSON is already on disk, and the tables and plots of them.
+
+A *cell* is one policy evaluated greedily in one environment on the shared test scenes
+(:func:`pydesc.evaluation.evaluate_many`). Its per-episode JSON goes to
+``<episodes_dir>/<policy>.json``; when that file is complete and was made with the same
+environment, overrides, seed and episode count, the cell is read back instead of re-run, so a
+reproduction that was interrupted picks up where it stopped.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from pydesc.evaluation.harness import evaluate_many
+from pydesc.policies import Policy
+
+__all__ = ["Cell", "evaluate_cells", "write_csv", "write_json"]
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One evaluated policy: its counts and 95 % Wilson interval."""
+
+    policy: str
+    env_id: str
+    successes: int
+    episodes: int
+    rate: float
+    interval: tuple[float, float]
+    failures: dict[str, int]
+    no_grasp_found_scenes: int
+    mean_temporary_places: float
+    seconds: float
+    """Wall-clock of the evaluation that produced it (0 when only read back)."""
+
+    @classmethod
+    def from_result_dict(cls, d: dict[str, Any], seconds: float = 0.0) -> Cell:
+        s = d["summary"]
+        records = d.get("records", [])
+        temporary = [r.get("temporary_places", 0) for r in records]
+        return cls(
+            d["policy"],
+            d["env_id"],
+            int(s["successes"]),
+            int(s["episodes"]),
+            float(s["rate"]),
+            (float(s["interval_95"][0]), float(s["interval_95"][1])),
+            {k: int(v) for k, v in d.get("failures", {}).items()},
+            int(s.get("no_grasp_found_scenes", 0)),
+            sum(temporary) / len(temporary) if temporary else 0.0,
+            seconds,
+        )
+
+    def text(self) -> str:
+        """``0.84 [0.80, 0.88]``."""
+        return f"{self.rate:.2f} [{self.interval[0]:.2f}, {self.interval[1]:.2f}]"
+
+
+def _overrides_json(overrides: dict[str, Any]) -> Any:
+    # The evaluation JSON stores overrides with default=repr; compare in that same form.
+    return json.loads(json.dumps(overrides, default=repr))
+
+
+def _cached(path: Path, env_id: str, overrides: dict[str, Any], episodes: int, seed: int) -> Cell | None:
+    if not path.is_file():
+        return None
+    try:
+        d = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError):
+        return None  # unreadable: evaluate again (the file is rewritten atomically)
+    same = (
+        d.get("complete")
+        and d.get("env_id") == env_id
+        and d.get("seed") == seed
+        and d.get("episodes_requested") == episodes
+        and d.get("env_overrides") == _overrides_json(overrides)
+    )
+    return Cell.from_result_dict(d) if same else None
+
+
+def evaluate_cells(
+    policies: Sequence[Policy],
+    env_id: str,
+    episodes_dir: str | Path,
+    *,
+    episodes: int,
+    seed: int,
+    progress: bool = True,
+    **overrides: Any,
+) -> dict[str, Cell]:
+    """Each policy's cell (policy name → :class:`Cell`): read back where possible, the rest
+    evaluated together on the same scenes."""
+    episodes_dir = Path(episodes_dir)
+    cells: dict[str, Cell] = {}
+    todo = []
+    for policy in policies:
+        cell = _cached(episodes_dir / f"{policy.name}.json", env_id, overrides, episodes, seed)
+        if cell is None:
+            todo.append(policy)
+        else:
+            cells[policy.name] = cell
+    if todo:
+        t0 = time.perf_counter()
+        comparison = evaluate_many(
+            todo, env_id, episodes=episodes, seed=seed, json_dir=episodes_dir, progress=progress, **overrides
+        )
+        seconds = time.perf_counter() - t0
+        for result in comparison.results:
+            cells[result.policy] = Cell.from_result_dict(result.to_dict(), seconds)
+    return {p.name: cells[p.name] for p in policies}
+
+
+def write_json(path: str | Path, data: Any) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=1, default=repr) + "\n")
+    tmp.replace(path)
+    return path
+
+
+def write_csv(path: str | Path, rows: Sequence[dict[str, Any]]) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]) if rows else [])
+        writer.writeheader()
+        writer.writerows(rows)
+    tmp.replace(path)
+    return path

@@ -1,0 +1,125 @@
+"""The multi-step (regrasp) result: mugs in isolation, final place upright into the box.
+
+Trains (or reuses) the standard run ``mug-regrasp`` (the multi-step environment with the paper's
+Sarsa, :mod:`pydesc.reproduce.training`), evaluates it greedily on ``episodes`` test scenes, and
+draws its learning curve like the paper's right-hand plot: per round, the fraction of training
+episodes that ended in a successful final place and the non-goal (temporary) places per episode.
+
+Written to ``<out_dir>/``: ``regrasp.md``, ``regrasp.json``, ``regrasp_curve.png`` and the
+per-episode JSON under ``episodes/``.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+from pydesc.reproduce.cells import evaluate_cells, write_json
+from pydesc.reproduce.paper import PAPER_REGRASP_MUG
+from pydesc.reproduce.training import ensure_trained
+
+__all__ = ["plot_regrasp_curve", "reproduce_regrasp"]
+
+
+def reproduce_regrasp(
+    *,
+    preset_name: str = "laptop",
+    episodes: int = 300,
+    seed: int = 0,
+    train_seed: int = 0,
+    place_mode: str = "static",
+    runs_dir: str | Path = "runs/reproduce",
+    out_dir: str | Path = "results/regrasp",
+    progress: bool = True,
+) -> dict[str, Any]:
+    from pydesc.learn.policy import QPolicy
+    from pydesc.learn.weights import load_weights
+    from pydesc.policies import UniformRandomPolicy
+
+    t0 = time.perf_counter()
+    out = Path(out_dir)
+    run = ensure_trained("mug-regrasp", preset_name, runs_dir, seed=train_seed, progress=progress)
+    net, _ = load_weights(run.weights)
+    policies = [QPolicy(net, name="trained-regrasp"), UniformRandomPolicy()]  # type: ignore[arg-type]
+    cells = evaluate_cells(
+        policies,
+        "multi-step-isolation",
+        out / "episodes",
+        episodes=episodes,
+        seed=seed,
+        progress=progress,
+        category="mug",
+        split="test",
+        place_mode=place_mode,
+    )
+    metrics = [json.loads(line) for line in (run.run_dir / "metrics.jsonl").read_text().splitlines() if line]
+    plot_regrasp_curve(metrics, out / "regrasp_curve.png")
+    learned, random = cells["trained-regrasp"], cells["random"]
+    document = {
+        "preset": preset_name,
+        "episodes": episodes,
+        "seed": seed,
+        "place_mode": place_mode,
+        "paper": PAPER_REGRASP_MUG,
+        "learned": asdict(learned),
+        "random": asdict(random),
+        "train_seconds": run.train_seconds,
+        "wall_clock_seconds": time.perf_counter() - t0,
+        "run_dir": str(run.run_dir),
+    }
+    write_json(out / "regrasp.json", document)
+    header = (
+        "| policy | success (final place upright in the box) | 95% interval "
+        "| temporary places / episode | paper |"
+    )
+    rows = [
+        ("trained (regrasp)", learned, f"{PAPER_REGRASP_MUG:.2f}"),
+        ("random", random, "—"),
+    ]
+    lines = [
+        f"Multi-step mugs in isolation, test objects, {episodes} greedy episodes, `{place_mode}` "
+        f"places, preset `{preset_name}`.",
+        "",
+        header,
+        "|---|---|---|---|---|",
+    ] + [
+        f"| {label} | {c.successes}/{c.episodes} = {c.rate:.2f} | [{c.interval[0]:.2f}, "
+        f"{c.interval[1]:.2f}] | {c.mean_temporary_places:.2f} | {paper} |"
+        for label, c, paper in rows
+    ]
+    (out / "regrasp.md").write_text("\n".join(lines) + "\n")
+    return document
+
+
+def plot_regrasp_curve(metrics: list[dict[str, Any]], path: str | Path) -> Path:
+    """Successful final places and temporary (non-goal) places per training episode, per round."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    rounds = [m["round"] for m in metrics]
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(rounds, [m["train_success"] for m in metrics], "o-", label="successful final places / episode")
+    ax.plot(
+        rounds,
+        [m.get("temporary_places_per_episode", 0.0) for m in metrics],
+        "s-",
+        label="non-goal (temporary) places / episode",
+    )
+    if any(m.get("probe_episodes") for m in metrics):
+        ax.plot(rounds, [m["probe_success"] for m in metrics], "^:", label="greedy probe success")
+    ax.set_xlabel("round")
+    ax.set_ylabel("per training episode")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("multi-step mugs in isolation (regrasp)")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -1,0 +1,114 @@
+"""Hindsight place labels (``place_labels="all"``, ours, issue 6): the environment's labels are the
+rewards the places really give, the memory keeps the newest records, the trainer learns from them
+and resumes exactly."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from pydesc.envs import make
+from pydesc.envs.scenes import PLACE_SET_SIZE
+from pydesc.learn.config import ConfigError, TrainConfig, preset
+from pydesc.learn.replay import AllPlacesMemory
+from pydesc.learn.sarsa import Trainer
+
+MICRO = dict(
+    rounds=2,
+    scenes_per_round=2,
+    episodes_per_scene=3,
+    sgd_steps=4,
+    probe_episodes=1,
+    replay_size=500,
+    place_labels="all",
+    hindsight_grasps=3,
+)
+
+
+@pytest.mark.parametrize("category", ["bottle", "mug"])
+def test_all_place_rewards_are_what_each_place_gives_when_played(category):
+    # One scene for every reset below (each place is played from a fresh grasp).
+    env = make("two-step-isolation", category=category, n_samples=30, episodes_per_scene=10_000)
+    obs, _ = env.reset(seed=3)
+    n_grasps, checked = len(obs["action_vectors"]), 0
+    for grasp in range(0, n_grasps, max(1, n_grasps // 4)):
+        obs, _ = env.reset()
+        obs, _, terminated, _, _ = env.step(grasp)
+        if terminated:
+            continue
+        labels = env.all_place_rewards()
+        assert labels.shape == (PLACE_SET_SIZE,) and labels.dtype == np.float32
+        ids = obs["place_ids"]
+        assert np.isnan(np.delete(labels, ids)).all() and np.isfinite(labels[ids]).all()
+        assert np.array_equal(env.hindsight_grasp(grasp), labels, equal_nan=True)
+        for k in range(len(ids)):
+            obs, _ = env.reset()
+            env.step(grasp)
+            _, reward, _, _, _ = env.step(k)
+            assert reward == labels[ids[k]]
+        checked += 1
+    assert checked >= 2
+
+
+def test_all_place_rewards_outside_the_place_phase_is_refused():
+    env = make("two-step-isolation", n_samples=30)
+    env.reset(seed=0)
+    with pytest.raises(RuntimeError, match="place phase"):
+        env.all_place_rewards()
+    with pytest.raises(ValueError, match="out of range"):
+        env.hindsight_grasp(10_000)
+
+
+def test_all_places_memory_is_fifo_frees_images_and_round_trips():
+    mem = AllPlacesMemory(3, 4, (12, 60, 60))
+    rewards = np.array([1.0, 0.0, np.nan, 0.0], np.float32)
+    for i in range(5):
+        mem.add(mem.images.add(np.full((12, 60, 60), i, np.uint8)), None if i == 2 else rewards)
+    assert len(mem) == 3 and len(mem.images) == 3  # records 2, 3, 4: the two oldest images freed
+    kept = sorted(int(mem.images.gather(mem.image[i : i + 1])[0, 0, 0, 0]) for i in range(3))
+    assert kept == [2, 3, 4]
+    assert mem.held.sum() == 2 and mem.valid[mem.held].sum() == 6
+    back = AllPlacesMemory.from_state(mem.state())
+    for name in ("image", "held", "place_reward", "valid"):
+        assert np.array_equal(getattr(back, name), getattr(mem, name))
+    with pytest.raises(ValueError, match="place rewards"):
+        mem.add(0, np.zeros(5, np.float32))
+
+
+def test_hindsight_config_is_checked():
+    with pytest.raises(ConfigError, match="hindsight_grasps"):
+        TrainConfig(hindsight_grasps=3)
+    with pytest.raises(ConfigError, match="place_labels"):
+        TrainConfig(place_labels="some")
+    with pytest.raises(ConfigError, match="two-step"):
+        preset("tiny", "multi-step-isolation", place_labels="all")
+
+
+def test_training_with_hindsight_labels_targets_the_best_place_and_resumes_exactly(tmp_path):
+    config = preset("tiny", **MICRO)
+    trainer = Trainer(config, tmp_path / "a", progress=False)
+    trainer.train(stop_after_rounds=1)
+    mem = trainer.replay
+    assert isinstance(mem, AllPlacesMemory)
+    # 2 scenes × (3 episodes + 3 hindsight candidates), every grasp held in `assume` mode.
+    assert len(mem) == 12 and mem.held[:12].all()
+    labels = trainer.label()
+    best = np.where(mem.valid[:12], mem.place_reward[:12], 0.0).max(1)
+    assert np.array_equal(labels, best.astype(np.float32))
+    trainer.train()
+    resumed = Trainer(config, tmp_path / "b", progress=False)
+    resumed.train(stop_after_rounds=1)
+    resumed = Trainer(config, tmp_path / "b", resume=True, progress=False)
+    resumed.train()
+    a, b = trainer.net.state_dict(), resumed.net.state_dict()
+    assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_hindsight_sgd_fits_the_place_labels(tmp_path):
+    config = preset("tiny", **{**MICRO, "rounds": 1, "sgd_steps": 150, "greedy_last_rounds": 0})
+    trainer = Trainer(config, tmp_path / "fit", progress=False)
+    trainer.train()
+    losses = trainer.sgd(trainer.label(), np.random.default_rng(0))
+    first = trainer.metrics[0]["loss_first"]
+    assert losses[-15:].mean() < 0.5 * first

@@ -1,0 +1,87 @@
+"""`pydesc reproduce` (issue 6) on tiny budgets: every result trains what it needs, writes its
+files, and a second call reuses the runs and the evaluated cells instead of redoing them."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from pydesc.cli import main
+from pydesc.learn.config import ConfigError
+from pydesc.reproduce import reproduce_table1, run_config
+from pydesc.reproduce.paper import PAPER_TABLE1
+from pydesc.reproduce.training import ensure_trained, run_spec
+
+
+def test_standard_run_names_map_to_their_configs():
+    c = run_config("mug-clutter-lv", "tiny", seed=3)
+    assert (c.env_id, c.env["category"], c.descriptor_volume, c.seed) == (
+        "two-step-clutter",
+        "mug",
+        "large",
+        3,
+    )
+    assert run_config("mug-isolation-unknown", "tiny").unknown_space
+    assert run_config("mug-regrasp", "tiny").multi_step
+    with pytest.raises(ConfigError, match="bottle-isolation"):
+        run_spec("teapot-isolation")
+
+
+def test_table1_writes_its_files_and_reuses_runs_and_cells(tmp_path):
+    kwargs = dict(
+        categories=["bottle"],
+        rows=["isolation", "random"],
+        preset_name="tiny",
+        episodes=3,
+        runs_dir=tmp_path / "runs",
+        out_dir=tmp_path / "results",
+        progress=False,
+    )
+    doc = reproduce_table1(**kwargs)
+    out = tmp_path / "results" / "static"
+    for name in ("table1.md", "table1.csv", "table1.json", "table1.png"):
+        assert (out / name).is_file(), name
+    assert {(d["row"], d["test"]) for d in doc["cells"]} == {
+        (r, t) for r in ("isolation", "random") for t in ("isolation", "clutter")
+    }
+    assert all(d["episodes"] == 3 for d in doc["cells"])
+    assert all(d["paper"] == PAPER_TABLE1["bottle"][d["row"]][d["test"]] for d in doc["cells"])
+    md = (out / "table1.md").read_text()
+    assert "| trained clutter | not run | 0.78 | not run | 0.87 |" in md
+    assert not doc["runs"]["bottle-isolation"]["reused"]
+    again = reproduce_table1(**kwargs)
+    assert again["runs"]["bottle-isolation"]["reused"]
+    assert [d["rate"] for d in again["cells"]] == [d["rate"] for d in doc["cells"]]
+    assert all(d["eval_seconds"] == 0.0 for d in again["cells"])  # read back, not re-evaluated
+
+
+def test_a_run_folder_with_another_config_is_refused(tmp_path):
+    ensure_trained("bottle-isolation", "tiny", tmp_path, progress=False)
+    with pytest.raises(ConfigError, match="another config"):
+        ensure_trained("bottle-isolation", "tiny", tmp_path, progress=False, sgd_steps=7)
+
+
+def test_reproduce_cli_tiny_table_and_bad_rows(tmp_path, capsys):
+    args = [
+        "reproduce",
+        "table1",
+        "--preset",
+        "tiny",
+        "--categories",
+        "mug",
+        "--rows",
+        "random",
+        "--episodes",
+        "2",
+        "--runs",
+        str(tmp_path / "r"),
+        "--out",
+        str(tmp_path / "o"),
+        "--no-progress",
+    ]
+    assert main(args) == 0
+    assert "**mugs**" in capsys.readouterr().out
+    assert json.loads((tmp_path / "o" / "static" / "table1.json").read_text())["cells"][0]["row"] == "random"
+    assert main([*args[:7], "teapots", *args[8:]]) != 0
+    assert "rows" in capsys.readouterr().err
