@@ -79,7 +79,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 def add_train(sub) -> None:
     p = sub.add_parser("train", help="train a Q-network by batch Sarsa (a resumable run folder)")
-    p.add_argument("--preset", default="fast", help="paper | fast | tiny (default fast)")
+    p.add_argument("--preset", default="laptop", help="paper | laptop | fast | demo | tiny (default laptop)")
     p.add_argument("--env", default="two-step-isolation", choices=ENV_CHOICES)
     p.add_argument("--category", default=None, help="bottle or mug (default: bottle; multi-step: mug)")
     p.add_argument("--config", default=None, help="a config.json to start from instead of a preset")
@@ -186,7 +186,7 @@ def add_eval(sub) -> None:
     p.add_argument(
         "--weights",
         default=None,
-        help="a weights file (pydesc train writes RUN/weights.pt) or a shipped name (bottle-clutter ...)",
+        help="a weights file (pydesc train writes RUN/weights.pt) or a shipped name (e.g. bottle-isolation)",
     )
     p.add_argument("--run", default=None, help="a run folder (uses its weights.pt)")
     p.add_argument("--descriptor-volume", default=None, choices=["standard", "large"])

@@ -333,7 +333,7 @@ def _parser() -> _Parser:
     p.add_argument(
         "--weights",
         required=True,
-        help="weights file written by pydesc, or a shipped name (bottle-clutter, mug-clutter)",
+        help="weights file written by pydesc, or a shipped name (e.g. bottle-isolation)",
     )
     p.add_argument("--top-k", type=int, default=10, help="grasps listed in the output (default 10)")
     p.add_argument("--out", help="write the plan here (JSON); default: stdout")

@@ -94,8 +94,20 @@ def test_training_with_hindsight_labels_targets_the_best_place_and_resumes_exact
     # 2 scenes × (3 episodes + 3 hindsight candidates), every grasp held in `assume` mode.
     assert len(mem) == 12 and mem.held[:12].all()
     labels = trainer.label()
-    best = np.where(mem.valid[:12], mem.place_reward[:12], 0.0).max(1)
-    assert np.array_equal(labels, best.astype(np.float32))
+    # The target is the observed reward of the place the network would choose for that grasp.
+    net = trainer.net.eval()
+    expected = []
+    for i in range(12):
+        image = torch.from_numpy(mem.images.gather(mem.image[i : i + 1]))
+        valid = np.flatnonzero(mem.valid[i])
+        vectors = torch.zeros((len(valid), 44))
+        vectors[:, 1] = 1.0
+        vectors[torch.arange(len(valid)), 2 + torch.from_numpy(valid)] = 1.0
+        with torch.no_grad():
+            q = net(image.expand(len(valid), -1, -1, -1), vectors)
+        expected.append(mem.place_reward[i, valid[int(torch.argmax(q))]])
+    assert np.array_equal(labels, np.array(expected, np.float32))
+    assert labels.max() <= 1.0 and labels.min() >= 0.0
     trainer.train()
     resumed = Trainer(config, tmp_path / "b", progress=False)
     resumed.train(stop_after_rounds=1)

@@ -85,3 +85,31 @@ def test_reproduce_cli_tiny_table_and_bad_rows(tmp_path, capsys):
     assert json.loads((tmp_path / "o" / "static" / "table1.json").read_text())["cells"][0]["row"] == "random"
     assert main([*args[:7], "teapots", *args[8:]]) != 0
     assert "rows" in capsys.readouterr().err
+
+
+def test_regrasp_curves_and_extensions_write_their_files(tmp_path):
+    from pydesc.reproduce import reproduce_curves, reproduce_extensions, reproduce_regrasp
+    from pydesc.reproduce.extensions import UNSEEN_SEEDS
+
+    common = dict(preset_name="tiny", runs_dir=tmp_path / "runs", progress=False)
+    doc = reproduce_regrasp(episodes=2, out_dir=tmp_path / "regrasp", **common)
+    assert doc["learned"]["episodes"] == 2 and doc["paper"] == 0.84
+    for name in ("regrasp.md", "regrasp.json", "regrasp_curve.png"):
+        assert (tmp_path / "regrasp" / name).is_file(), name
+    curves = reproduce_curves(runs=["bottle-isolation"], seeds=[0, 1], out_dir=tmp_path / "curves", **common)
+    probe = curves["curves"]["bottle-isolation"]["probe_success"]
+    assert len(probe) == 2 and len(probe[0]) == 2  # 2 seeds × 2 rounds
+    for name in ("learning_curves.png", "learning_curves.json", "learning_curves.csv"):
+        assert (tmp_path / "curves" / name).is_file(), name
+    ext = reproduce_extensions(
+        unseen_runs=["bottle-isolation"], episodes=2, out_dir=tmp_path / "ext", **common
+    )
+    assert ext["channels"]["12"]["episodes"] == ext["channels"]["15"]["episodes"] == 2
+    assert ext["unseen"]["bottle-isolation"]["unseen"]["episodes"] == 2
+    md = (tmp_path / "ext" / "extensions.md").read_text()
+    assert "15 channels" in md and f"{UNSEEN_SEEDS.start}" in md
+    # The unseen-object episodes really drew objects of the unseen seeds.
+    record = json.loads(
+        (tmp_path / "ext" / "episodes" / "bottle-isolation-unseen" / "bottle-isolation.json").read_text()
+    )
+    assert all(oid.startswith("bottle-seed-") for r in record["records"] for oid in r["object_ids"])

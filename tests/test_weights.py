@@ -220,3 +220,26 @@ def test_fifteen_channel_weights_round_trip(tmp_path):
     assert meta.channels == 15 and meta.descriptor.unknown_space
     with pytest.raises(WeightsError, match="12 channels, the network reads 15"):
         check_compatible(meta, DescriptorConfig())
+
+
+def test_shipped_weights_load_by_name_and_evaluate(capsys):
+    from pydesc.cli import main
+    from pydesc.learn.weights import shipped_weights
+
+    shipped = shipped_weights()
+    assert "bottle-isolation" in shipped, "the package ships the isolation-trained bottle network"
+    for name, path in shipped.items():
+        net, meta = load_weights(name)
+        assert isinstance(net, TwoStepQNet | MultiStepQNet)
+        category, _, variant = name.partition("-")
+        assert meta.category == category
+        assert meta.kind == ("multi-step" if variant == "regrasp" else "two-step")
+        assert path.stat().st_size < 8 * 2**20  # fp16: small enough to ship
+        assert meta.provenance["config"]["env"]["category"] == category
+    assert main(["eval", "--weights", "bottle-isolation", "--episodes", "1", "--no-progress"]) == 0
+    assert "success" in capsys.readouterr().out
+
+
+def test_an_unknown_weights_name_lists_the_shipped_ones():
+    with pytest.raises(WeightsError, match="shipped weights: .*bottle-isolation"):
+        load_weights("bottle-teapot")

@@ -14,6 +14,10 @@ Presets (:data:`PRESETS`):
 * ``fast`` — a 31-minute budget for this 2-core CPU (10 rounds of 2000 episodes, 800 Adam steps
   each). Measured: it does **not** learn yet — it collapses once ε is small (BENCHMARKS.md
   "Learning"); it is the starting point for issue 6's search, not a recommendation.
+* ``laptop`` — ours, the default of ``pydesc train`` and ``pydesc reproduce``: hindsight place
+  labels (``place_labels="all"``, 20 hindsight grasps per scene), 12 rounds of 50 scenes × 20
+  episodes, 1000 Adam steps per round; ~35 min per two-step isolation run here (BENCHMARKS.md
+  "Learning that works on this CPU"). Multi-step runs get the paper's Sarsa labels.
 * ``demo`` — the README's ``pydesc demo`` (a few minutes).
 * ``tiny`` — a CI smoke budget.
 """
@@ -280,7 +284,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "sgd_steps": 1000,
         "optimizer": "adam",
         "lr": 1e-3,
-        "lr_halving_steps": 500,
+        "lr_halving_steps": 250,
         "weight_decay": 0.0,
         "eps_step": 0.1,
         "eps_min": 0.1,

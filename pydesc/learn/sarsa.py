@@ -263,7 +263,13 @@ class Trainer:
             "replay_mb": self.replay.nbytes / 2**20,
             "loss_first": float(np.mean(losses[: max(1, len(losses) // 10)])),
             "loss_last": float(np.mean(losses[-max(1, len(losses) // 10) :])),
-            "seconds": {"collect": t_collect, "label": t_label, "sgd": t_sgd, "probe": t_probe},
+            "seconds": {
+                "collect": t_collect,
+                "label": t_label,
+                "sgd": t_sgd,
+                "probe": t_probe,
+                "round": time.perf_counter() - t0,
+            },
         }
         self.metrics.append(row)
         self.round += 1
@@ -337,15 +343,36 @@ class Trainer:
         return table
 
     def _label_all_places(self, memory: AllPlacesMemory) -> np.ndarray:
-        """Grasp targets: ``γ·`` the best reward observed over the record's valid places (0 for a
-        grasp that failed). Observed, not the network's ``max`` over its own place values: that
-        bootstrapped target overestimates (the max of noisy estimates), and a greedy grasp choice
-        then seeks out the most overestimated candidates — measured: greedy probe 0.50 after the
-        first round, 0.00 after the next two (BENCHMARKS.md "Learning")."""
+        """Grasp targets: ``γ·`` the observed reward of the place that the network as it was before
+        this round would choose greedily for the record's grasp (0 for a grasp that failed) — the
+        Sarsa target for a greedy next action, with the outcome looked up instead of estimated.
+
+        Two other targets were measured and rejected (BENCHMARKS.md "Learning"): the network's own
+        ``max`` over its place values overestimates, and the greedy grasp then seeks out the most
+        overestimated candidates (greedy probe 0.50 after round 0, 0.00 after rounds 1–2); the best
+        *observed* place reward ignores whether the network can tell which place that is (a
+        bottle grasped far from its base, the base outside the descriptor), so grasps whose place
+        the network cannot find were valued 1 (greedy probe stuck at 0.5–0.95, ~0.7 on average)."""
         n = len(memory)
-        rewards = np.where(memory.valid[:n], memory.place_reward[:n], 0.0)
-        best = rewards.max(axis=1) if n else np.zeros(0)
-        return (self.config.gamma * np.where(memory.held[:n], best, 0.0)).astype(np.float32)
+        y = np.zeros(n, np.float64)
+        held = np.nonzero(memory.held[:n])[0]
+        if not len(held):
+            return y.astype(np.float32)
+        net = inference_copy(self.net)
+        assert isinstance(net, TwoStepQNet)
+        places = self._afterstate_table()[1:]
+        uniq, inverse = np.unique(memory.image[held], return_inverse=True)
+        q_rows = []
+        for i in range(0, len(uniq), LABEL_CHUNK):
+            feats = image_features(net.image, memory.images.gather(uniq[i : i + LABEL_CHUNK]))
+            with torch.no_grad():
+                q = net.head(feats.repeat_interleave(len(places), 0), places.repeat(len(feats), 1))
+            q_rows.append(q.view(len(feats), len(places)).double().numpy())
+        q_places = np.concatenate(q_rows)[inverse.reshape(-1)]
+        q_places[~memory.valid[held]] = -np.inf
+        chosen = q_places.argmax(axis=1)
+        y[held] = self.config.gamma * memory.place_reward[held, chosen]
+        return y.astype(np.float32)
 
     def _sgd_all_places(self, labels: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Each step: ``batch_size`` grasp records, one image-branch pass each, the head on the

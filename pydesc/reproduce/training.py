@@ -7,14 +7,13 @@ leaves ``<runs>/<name>-s<seed>/weights.pt`` behind — training from nothing, re
 was stopped (its checkpoint), or reusing a finished run whose ``config.json`` is the same. A
 finished run trained with another config is an error, never silently overwritten.
 
-Wall-clock is recorded per run in ``timing.json`` (summed over resumed pieces), so the README can
-say what each result cost on this machine.
+Each run's wall-clock is the sum of its rounds' (:func:`run_wall_clock`, from ``metrics.jsonl``),
+so the README can say what each result cost on this machine, resumed runs included.
 """
 
 from __future__ import annotations
 
 import json
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -84,19 +83,25 @@ class TrainedRun:
     weights: Path
     config: TrainConfig
     train_seconds: float
-    """Wall-clock spent training this run, summed over its pieces (``timing.json``)."""
+    """Wall-clock of the run's rounds (:func:`run_wall_clock`)."""
     reused: bool
     """True when a finished run was found and nothing was trained now."""
 
 
-def _timing(run_dir: Path) -> dict[str, Any]:
-    path = run_dir / "timing.json"
+def run_wall_clock(run_dir: Path) -> float:
+    """Wall-clock of a run's finished rounds, from its ``metrics.jsonl`` (so a run stopped and
+    resumed counts each round once; the part of a round that was killed and redone is not
+    counted). Older runs without a per-round total count the sum of their phases."""
+    path = run_dir / "metrics.jsonl"
+    total = 0.0
     if path.is_file():
-        try:
-            return dict(json.loads(path.read_text()))
-        except (json.JSONDecodeError, TypeError, ValueError):
-            pass  # a damaged timing file loses only the record, never the run
-    return {"train_seconds": 0.0, "pieces": 0}
+        for line in path.read_text().splitlines():
+            try:
+                seconds = json.loads(line)["seconds"]
+            except (json.JSONDecodeError, KeyError, TypeError):
+                continue  # a damaged line loses only its own time
+            total += float(seconds.get("round", sum(seconds.values())))
+    return total
 
 
 def _check_folder(run_dir: Path, config: TrainConfig) -> bool:
@@ -125,7 +130,7 @@ def find_trained(
     run_dir = Path(runs_dir) / f"{name}-s{seed}"
     weights = run_dir / "weights.pt"
     if _check_folder(run_dir, config) and weights.is_file():
-        return TrainedRun(name, run_dir, weights, config, _timing(run_dir)["train_seconds"], True)
+        return TrainedRun(name, run_dir, weights, config, run_wall_clock(run_dir), True)
     return None
 
 
@@ -146,11 +151,6 @@ def ensure_trained(
         return found
     config = run_config(name, preset_name, seed, **changes)
     run_dir = Path(runs_dir) / f"{name}-s{seed}"
-    t0 = time.perf_counter()
     trainer = Trainer(config, run_dir, resume=_check_folder(run_dir, config), progress=progress)
     trainer.train()
-    timing = _timing(run_dir)
-    timing["train_seconds"] = float(timing["train_seconds"]) + time.perf_counter() - t0
-    timing["pieces"] = int(timing["pieces"]) + 1
-    (run_dir / "timing.json").write_text(json.dumps(timing, indent=1) + "\n")
-    return TrainedRun(name, run_dir, run_dir / "weights.pt", config, float(timing["train_seconds"]), False)
+    return TrainedRun(name, run_dir, run_dir / "weights.pt", config, run_wall_clock(run_dir), False)
