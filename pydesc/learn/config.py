@@ -292,12 +292,13 @@ PRESETS: dict[str, dict[str, Any]] = {
         "probe_episodes": 20,
         "workers": 2,
     },
-    # The README's `pydesc demo`, the budget of tests/test_learning_smoke.py: a random round and an
-    # ε = 0.7 round of 1000 episodes, 600 Adam steps each, 30 samples per scene (fewer candidates:
-    # the greedy argmax is less at the mercy of an early network's errors). ~2–3 min of training
-    # here; it learns place orientation, not yet place height (BENCHMARKS.md "Learning").
+    # The README's `pydesc demo`: a random round and an ε = 0.7 round of 1000 episodes, 600 Adam
+    # steps each, 30 samples per scene, with the laptop preset's hindsight place labels. A few
+    # minutes of training here (BENCHMARKS.md "Learning that works on this CPU").
     "demo": {
         "env": {"n_samples": 30},
+        "place_labels": "all",
+        "hindsight_grasps": 20,
         "rounds": 2,
         "scenes_per_round": 25,
         "episodes_per_scene": 40,

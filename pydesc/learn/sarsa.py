@@ -377,27 +377,33 @@ class Trainer:
     def _sgd_all_places(self, labels: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Each step: ``batch_size`` grasp records, one image-branch pass each, the head on the
         grasp afterstate and all places; loss = grasp error² + mean place error² over valid places."""
-        c, m, net = self.config, self.replay, self.net
+        m, net, dev = self.replay, self.net, self.device
         assert isinstance(m, AllPlacesMemory) and isinstance(net, TwoStepQNet)
-        dev = self.device
         table = self._afterstate_table().to(dev)
         k = len(table)
-        n = len(m)
+
+        def loss_of(idx: np.ndarray) -> torch.Tensor:
+            feats = net.image_features(torch.from_numpy(m.images.gather(m.image[idx])).to(dev))
+            q = net.head(feats.repeat_interleave(k, 0), table.repeat(len(idx), 1)).view(len(idx), k)
+            y_grasp = torch.from_numpy(labels[idx]).to(dev)
+            y_place = torch.from_numpy(m.place_reward[idx]).to(dev)
+            valid = torch.from_numpy(m.valid[idx]).to(dev).float()
+            place_err = ((q[:, 1:] - y_place) ** 2 * valid).sum(1) / valid.sum(1).clamp(min=1.0)
+            return torch.mean((q[:, 0] - y_grasp) ** 2 + place_err)
+
+        return self._sgd_loop(len(m), loss_of, rng)
+
+    def _sgd_loop(self, n: int, loss_of, rng: np.random.Generator) -> np.ndarray:
+        """The round's SGD: ``sgd_steps`` steps on batches of ``batch_size`` indices into ``[0, n)``,
+        the learning rate reset and halved every ``lr_halving_steps``; returns each step's loss."""
+        c, net = self.config, self.net
         net.train()
         losses = np.zeros(c.sgd_steps)
         for step in range(c.sgd_steps):
             lr = c.lr * 0.5 ** (step // c.lr_halving_steps)
             for group in self.optimizer.param_groups:
                 group["lr"] = lr
-            idx = rng.integers(n, size=c.batch_size)
-            images = torch.from_numpy(m.images.gather(m.image[idx])).to(dev)
-            feats = net.image_features(images)
-            q = net.head(feats.repeat_interleave(k, 0), table.repeat(len(idx), 1)).view(len(idx), k)
-            y_grasp = torch.from_numpy(labels[idx]).to(dev)
-            y_place = torch.from_numpy(m.place_reward[idx]).to(dev)
-            valid = torch.from_numpy(m.valid[idx]).to(dev).float()
-            place_err = ((q[:, 1:] - y_place) ** 2 * valid).sum(1) / valid.sum(1).clamp(min=1.0)
-            loss = torch.mean((q[:, 0] - y_grasp) ** 2 + place_err)
+            loss = loss_of(rng.integers(n, size=c.batch_size))
             self.optimizer.zero_grad(set_to_none=True)
             loss.backward()
             self.optimizer.step()
@@ -453,33 +459,21 @@ class Trainer:
         """``sgd_steps`` minibatch steps on the squared error; returns the loss of each step."""
         if self.all_places:
             return self._sgd_all_places(labels, rng)
-        c, m, net = self.config, self.replay, self.net
+        m, net, dev = self.replay, self.net, self.device
         assert isinstance(m, ReplayMemory)
-        n = len(m)
-        net.train()
-        losses = np.zeros(c.sgd_steps)
         y_all = torch.from_numpy(labels)
-        for step in range(c.sgd_steps):
-            lr = c.lr * 0.5 ** (step // c.lr_halving_steps)
-            for group in self.optimizer.param_groups:
-                group["lr"] = lr
-            idx = rng.integers(n, size=c.batch_size)
-            dev = self.device
+
+        def loss_of(idx: np.ndarray) -> torch.Tensor:
             vec = torch.from_numpy(m.x_vec[idx]).to(dev)
-            if self.multi:
-                assert isinstance(net, MultiStepQNet)
+            if isinstance(net, MultiStepQNet):
                 si = torch.from_numpy(m.images.gather(m.x_img[idx, 0])).to(dev)
                 ai = torch.from_numpy(m.images.gather(m.x_img[idx, 1])).to(dev)
                 q = net(si, vec[:, : net.state_dim], ai, vec[:, net.state_dim :])
             else:
                 q = net(torch.from_numpy(m.images.gather(m.x_img[idx, 0])).to(dev), vec)
-            loss = torch.mean((q - y_all[idx].to(dev)) ** 2)
-            self.optimizer.zero_grad(set_to_none=True)
-            loss.backward()
-            self.optimizer.step()
-            losses[step] = float(loss.detach())
-        net.eval()
-        return losses
+            return torch.mean((q - y_all[idx].to(dev)) ** 2)
+
+        return self._sgd_loop(len(m), loss_of, rng)
 
     # ------------------------------------------------------------------ files
     def _checkpoint(self) -> None:
