@@ -181,7 +181,23 @@ def reproduce_table1(
         for t in TEST_SCENARIOS
         if (c, r, t) in cells
     }
-    document = {
+    cell_rows: list[dict[str, Any]] = [
+        {
+            "category": c,
+            "row": row,
+            "test": test,
+            "successes": cell.successes,
+            "episodes": cell.episodes,
+            "rate": cell.rate,
+            "interval_95": list(cell.interval),
+            "paper": PAPER_TABLE1[c][row][test],
+            "failures": cell.failures,
+            "no_grasp_found_scenes": cell.no_grasp_found_scenes,
+            "eval_seconds": cell.seconds,
+        }
+        for (c, row, test), cell in cells.items()
+    ]
+    document: dict[str, Any] = {
         "place_mode": place_mode,
         "train_place_mode": train_place_mode,
         "preset": preset_name,
@@ -193,22 +209,7 @@ def reproduce_table1(
             name: {"run_dir": str(r.run_dir), "train_seconds": r.train_seconds, "reused": r.reused}
             for name, r in runs.items()
         },
-        "cells": [
-            {
-                "category": c,
-                "row": row,
-                "test": test,
-                "successes": cell.successes,
-                "episodes": cell.episodes,
-                "rate": cell.rate,
-                "interval_95": list(cell.interval),
-                "paper": PAPER_TABLE1[c][row][test],
-                "failures": cell.failures,
-                "no_grasp_found_scenes": cell.no_grasp_found_scenes,
-                "eval_seconds": cell.seconds,
-            }
-            for (c, row, test), cell in cells.items()
-        ],
+        "cells": cell_rows,
     }
     write_json(out / "table1.json", document)
     write_csv(
@@ -216,7 +217,7 @@ def reproduce_table1(
         [
             {k: v for k, v in d.items() if k not in ("failures",)}
             | {"lo": d["interval_95"][0], "hi": d["interval_95"][1]}
-            for d in document["cells"]
+            for d in cell_rows
         ],
     )
     (out / "table1.md").write_text(table1_markdown(document) + "\n")
@@ -285,7 +286,9 @@ def plot_table1(document: dict[str, Any], path: str | Path) -> Path:
     for ax, category in zip(axes[0], categories):
         for j, test in enumerate(TEST_SCENARIOS):
             xs = [i + (j - 0.5) * width for i in range(len(TABLE1_ROWS))]
-            rates, errs, paper = [], [[], []], []
+            rates: list[float] = []
+            errs: list[list[float]] = [[], []]
+            paper: list[float] = []
             for row in TABLE1_ROWS:
                 d = by_key.get((category, row, test))
                 rate = d["rate"] if d else float("nan")
