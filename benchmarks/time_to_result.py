@@ -35,17 +35,18 @@ def main() -> None:
     from pydesc.baselines.shape_primitives import ShapePrimitivesPolicy
     from pydesc.evaluation.harness import evaluate_many
     from pydesc.learn.policy import QPolicy
-    from pydesc.learn.weights import load_weights
     from pydesc.reproduce.training import ensure_trained
 
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}")
     t0 = time.perf_counter()
     run = ensure_trained("bottle-isolation", args.preset, args.runs or scratch / "runs", progress=True)
     t_train = time.perf_counter() - t0
-    net, _ = load_weights(run.weights)
     t1 = time.perf_counter()
     comparison = evaluate_many(
-        [QPolicy(net, name="trained-isolation"), ShapePrimitivesPolicy.for_env("two-step-isolation")],
+        [
+            QPolicy.from_weights(run.weights, "trained-isolation"),
+            ShapePrimitivesPolicy.for_env("two-step-isolation"),
+        ],
         "two-step-isolation",
         episodes=args.episodes,
         seed=0,

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
 RESULTS = ("table1", "regrasp", "curves", "extensions")
@@ -63,7 +64,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             out_dir=args.out or "results/extensions",
             **common,
         )
-        print((__import__("pathlib").Path(args.out or "results/extensions") / "extensions.md").read_text())
+        print((Path(args.out or "results/extensions") / "extensions.md").read_text())
     return 0
 
 

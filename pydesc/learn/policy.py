@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import os
 from collections.abc import Iterator
 from typing import Any
 
@@ -120,6 +121,15 @@ class QPolicy:
     def __init__(self, net: TwoStepQNet | MultiStepQNet, name: str = "q-network") -> None:
         self.scorer = QScorer(inference_copy(net))
         self.name = name
+
+    @classmethod
+    def from_weights(cls, path: str | os.PathLike[str], name: str = "q-network") -> QPolicy:
+        """The greedy policy of a weights file (or shipped weights name; :mod:`pydesc.learn.weights`)."""
+        from pydesc.learn.weights import load_weights
+
+        net, _ = load_weights(path)
+        assert isinstance(net, TwoStepQNet | MultiStepQNet)
+        return cls(net, name)
 
     def begin_episode(self, obs: dict[str, Any], info: dict[str, Any]) -> None:
         pass

@@ -361,14 +361,13 @@ class Trainer:
         net = inference_copy(self.net)
         assert isinstance(net, TwoStepQNet)
         places = self._afterstate_table()[1:]
-        uniq, inverse = np.unique(memory.image[held], return_inverse=True)
+        feats, inverse = self._slot_features(net.image, memory.image[held])
         q_rows = []
-        for i in range(0, len(uniq), LABEL_CHUNK):
-            feats = image_features(net.image, memory.images.gather(uniq[i : i + LABEL_CHUNK]))
-            with torch.no_grad():
-                q = net.head(feats.repeat_interleave(len(places), 0), places.repeat(len(feats), 1))
-            q_rows.append(q.view(len(feats), len(places)).double().numpy())
-        q_places = np.concatenate(q_rows)[inverse.reshape(-1)]
+        with torch.no_grad():
+            for f in feats.split(LABEL_CHUNK):  # the head on chunks: 42 rows per image
+                q = net.head(f.repeat_interleave(len(places), 0), places.repeat(len(f), 1))
+                q_rows.append(q.view(len(f), len(places)).double().numpy())
+        q_places = np.concatenate(q_rows)[inverse]
         q_places[~memory.valid[held]] = -np.inf
         chosen = q_places.argmax(axis=1)
         y[held] = self.config.gamma * memory.place_reward[held, chosen]
@@ -411,6 +410,16 @@ class Trainer:
         net.eval()
         return losses
 
+    def _slot_features(self, branch: torch.nn.Module, slots: np.ndarray) -> tuple[torch.Tensor, np.ndarray]:
+        """Image-branch features of each *unique* replay image slot, in chunks, and the index of
+        each entry of ``slots`` into them (every stored image goes through the branch once)."""
+        uniq, inverse = np.unique(slots, return_inverse=True)
+        chunks = [
+            image_features(branch, self.replay.images.gather(uniq[i : i + LABEL_CHUNK]))
+            for i in range(0, len(uniq), LABEL_CHUNK)
+        ]
+        return (torch.cat(chunks) if chunks else torch.zeros((0, 100))), inverse.reshape(-1)
+
     def _q_of(self, slots: np.ndarray, vecs: np.ndarray) -> np.ndarray:
         """Q of inputs given by image slots ``(N, n_images)`` and vectors, features per unique slot
         (a channels-last copy of the network: the same function, faster on this CPU)."""
@@ -418,18 +427,8 @@ class Trainer:
         branches = [net.state_image, net.action_image] if isinstance(net, MultiStepQNet) else [net.image]
         feats = []
         for b, branch in enumerate(branches):
-            uniq, inverse = np.unique(slots[:, b], return_inverse=True)
-            f = (
-                torch.cat(
-                    [
-                        image_features(branch, self.replay.images.gather(uniq[i : i + LABEL_CHUNK]))
-                        for i in range(0, len(uniq), LABEL_CHUNK)
-                    ]
-                )
-                if len(uniq)
-                else torch.zeros((0, 100))
-            )
-            feats.append(f[torch.from_numpy(inverse.reshape(-1))])
+            f, inverse = self._slot_features(branch, slots[:, b])
+            feats.append(f[torch.from_numpy(inverse)])
         v = torch.from_numpy(vecs)
         with torch.no_grad():
             if self.multi:

@@ -39,10 +39,8 @@ def _unseen_pool(category: str) -> tuple[int, ...]:
 
 def _policy(run_weights: Path, name: str):
     from pydesc.learn.policy import QPolicy
-    from pydesc.learn.weights import load_weights
 
-    net, _ = load_weights(run_weights)
-    return QPolicy(net, name=name)  # type: ignore[arg-type]
+    return QPolicy.from_weights(run_weights, name)
 
 
 def reproduce_extensions(

@@ -36,14 +36,12 @@ def reproduce_regrasp(
     progress: bool = True,
 ) -> dict[str, Any]:
     from pydesc.learn.policy import QPolicy
-    from pydesc.learn.weights import load_weights
     from pydesc.policies import Policy, UniformRandomPolicy
 
     t0 = time.perf_counter()
     out = Path(out_dir)
     run = ensure_trained("mug-regrasp", preset_name, runs_dir, seed=train_seed, progress=progress)
-    net, _ = load_weights(run.weights)
-    policies: list[Policy] = [QPolicy(net, name="trained-regrasp"), UniformRandomPolicy()]  # type: ignore[arg-type]
+    policies: list[Policy] = [QPolicy.from_weights(run.weights, "trained-regrasp"), UniformRandomPolicy()]
     cells = evaluate_cells(
         policies,
         "multi-step-isolation",

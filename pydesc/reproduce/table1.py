@@ -83,7 +83,6 @@ def _groups(categories: Sequence[str], rows: Sequence[str], runs: dict[str, Trai
 def _policy(row: str, test: str, weights: str | None):
     from pydesc.baselines.shape_primitives import ShapePrimitivesPolicy
     from pydesc.learn.policy import QPolicy
-    from pydesc.learn.weights import load_weights
     from pydesc.policies import UniformRandomPolicy
 
     if row == "shape-primitives":
@@ -91,8 +90,7 @@ def _policy(row: str, test: str, weights: str | None):
     if row == "random":
         return UniformRandomPolicy()
     assert weights is not None
-    net, _ = load_weights(weights)
-    return QPolicy(net, name=_policy_name(row))  # type: ignore[arg-type]
+    return QPolicy.from_weights(weights, _policy_name(row))
 
 
 def _evaluate_group(
