@@ -124,3 +124,47 @@ def test_hindsight_sgd_fits_the_place_labels(tmp_path):
     losses = trainer.sgd(trainer.label(), np.random.default_rng(0))
     first = trainer.metrics[0]["loss_first"]
     assert losses[-15:].mean() < 0.5 * first
+
+
+def test_best_probe_export_writes_the_best_probed_rounds_network_and_resumes_exactly(tmp_path):
+    from pydesc.learn.weights import load_weights
+
+    config = preset("tiny", **{**MICRO, "rounds": 3, "probe_episodes": 2, "export": "best-probe"})
+    trainer = Trainer(config, tmp_path / "a", progress=False)
+    states = []
+    for _ in range(config.rounds):
+        trainer.train(stop_after_rounds=1)
+        states.append({k: v.clone() for k, v in trainer.net.state_dict().items()})
+    probes = [row["probe_success"] for row in trainer.metrics]
+    best = max(i for i, p in enumerate(probes) if p == max(probes))  # the latest among ties
+    net, meta = load_weights(tmp_path / "a" / "weights.pt")
+    assert meta.provenance["exported_round"] == best
+    assert all(torch.equal(net.state_dict()[k], states[best][k]) for k in states[best])
+    # Killed after round 1 and resumed: the best network travels in the checkpoint.
+    resumed = Trainer(config, tmp_path / "b", progress=False)
+    resumed.train(stop_after_rounds=1)
+    resumed = Trainer(config, tmp_path / "b", resume=True, progress=False)
+    resumed.train()
+    again, _ = load_weights(tmp_path / "b" / "weights.pt")
+    assert all(torch.equal(net.state_dict()[k], again.state_dict()[k]) for k in states[best])
+
+
+def test_best_probe_keeps_an_earlier_round_when_a_later_one_probes_worse(tmp_path):
+    config = preset("tiny", **{**MICRO, "rounds": 1, "export": "best-probe"})
+    trainer = Trainer(config, tmp_path / "k", progress=False)
+    weight = next(iter(trainer.net.parameters()))
+    for r, probe in enumerate([0.5, 0.9, 0.4, 0.9, 0.2]):
+        with torch.no_grad():
+            weight.fill_(float(r))
+        trainer.metrics.append({"round": r, "probe_success": probe})
+        trainer._keep_if_best(trainer.metrics[-1])
+    assert trainer.best_round == 3  # the best probe, the later of the two 0.9s
+    name = next(n for n, p in trainer.net.named_parameters() if p is weight)
+    assert torch.all(trainer.best_state[name] == 3.0)
+
+
+def test_best_probe_export_needs_a_probe():
+    with pytest.raises(ConfigError, match="best-probe.*probe_episodes"):
+        preset("tiny", **{**MICRO, "probe_episodes": 0, "export": "best-probe"})
+    with pytest.raises(ConfigError, match="export"):
+        preset("tiny", export="best")

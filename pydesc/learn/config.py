@@ -36,6 +36,7 @@ ENV_IDS = ("two-step-isolation", "two-step-clutter", "multi-step-isolation")
 OPTIMIZERS = ("sgd", "adam")
 BACKENDS = ("local", "ray")
 PLACE_LABELS = ("taken", "all")
+EXPORTS = ("last", "best-probe")
 
 # Environment config fields a run may set (all JSON values); others keep the env's defaults.
 ENV_OVERRIDE_KEYS = frozenset(
@@ -88,6 +89,10 @@ class TrainConfig:
     """ε = 0 for this many final rounds."""
     probe_episodes: int = 20
     """Greedy episodes on fixed probe scenes (train pool) after each round, for the learning curve."""
+    export: str = "last"
+    """Which round's network ``weights.pt`` holds: ``last`` (paper) or ``best-probe`` (ours: the
+    round with the highest probe success, the latest among ties — one round's SGD can undo the
+    last ones, e.g. a clutter bottle run fell from probe 0.95 to 0.55 in its final round)."""
     seed: int = 0
     workers: int = 1
     """Rollout processes (1 = in the training process)."""
@@ -179,6 +184,10 @@ class TrainConfig:
             )
         if isinstance(self.probe_episodes, bool) or self.probe_episodes < 0:
             raise ConfigError(f"invalid config `probe_episodes`: expected >= 0, got {self.probe_episodes!r}")
+        if self.export not in EXPORTS:
+            raise ConfigError(f"invalid config `export`: {self.export!r}; want one of {EXPORTS}")
+        if self.export == "best-probe" and self.probe_episodes == 0:
+            raise ConfigError("invalid config `export`: 'best-probe' needs probe_episodes > 0")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ConfigError(f"invalid config `seed`: expected a non-negative integer, got {self.seed!r}")
         if isinstance(self.torch_threads, bool) or self.torch_threads < 0:
@@ -290,6 +299,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "eps_min": 0.1,
         "greedy_last_rounds": 1,
         "probe_episodes": 20,
+        "export": "best-probe",
         "workers": 2,
     },
     # The README's `pydesc demo`: a random round and an ε = 0.7 round of 1000 episodes, 600 Adam

@@ -101,6 +101,9 @@ class Trainer:
         self.replay = self._make_replay()
         self.metrics: list[dict[str, Any]] = []
         self.round = 0
+        # export = "best-probe": the network after the best-probed round so far, and that round.
+        self.best_state: dict[str, torch.Tensor] | None = None
+        self.best_round: int | None = None
         if resume:
             self._resume()
         else:
@@ -169,6 +172,10 @@ class Trainer:
             raise CheckpointError(f"checkpoint {path} is inconsistent: {str(exc)[:200]}") from None
         self.round = int(ck["round"])
         self.metrics = json.loads(ck["metrics"])
+        if self.config.export == "best-probe":
+            if "best_net" not in ck or not isinstance(ck.get("best_round"), int):
+                raise CheckpointError(f"checkpoint {path} lacks the best-probed network")
+            self.best_state, self.best_round = ck["best_net"], ck["best_round"]
 
     # ------------------------------------------------------------------ run
     def train(self, stop_after_rounds: int | None = None) -> TrainSummary:
@@ -272,9 +279,20 @@ class Trainer:
             },
         }
         self.metrics.append(row)
+        self._keep_if_best(row)
         self.round += 1
         self._checkpoint()
         return row
+
+    def _keep_if_best(self, row: dict[str, Any]) -> None:
+        """With ``export="best-probe"``, remember this round's network if its probe is the best
+        so far or ties it (later rounds have seen more data)."""
+        if self.config.export != "best-probe":
+            return
+        best = None if self.best_round is None else self.metrics[self.best_round]["probe_success"]
+        if best is None or row["probe_success"] >= best:
+            self.best_state = {k: v.detach().cpu().clone() for k, v in self.net.state_dict().items()}
+            self.best_round = row["round"]
 
     def _probe(self, rollouts, r: int) -> list:
         c = self.config
@@ -486,6 +504,11 @@ class Trainer:
                 "replay": {
                     k: torch.from_numpy(np.ascontiguousarray(v)) for k, v in self.replay.state().items()
                 },
+                **(
+                    {"best_net": self.best_state, "best_round": self.best_round}
+                    if self.config.export == "best-probe"
+                    else {}
+                ),
             },
             self.metrics,
             title=self._title(),
@@ -496,11 +519,17 @@ class Trainer:
         return f"{c.env_id}, {c.env.get('category', '')}, seed {c.seed}"
 
     def export_weights(self, path: Path, half: bool = False) -> Path:
-        """The trained network with its metadata (:mod:`pydesc.learn.weights`)."""
+        """The trained network with its metadata (:mod:`pydesc.learn.weights`): the last round's,
+        or with ``export="best-probe"`` the best-probed round's."""
         from pydesc.geometry import DescriptorConfig
         from pydesc.learn.weights import WeightsMetadata, save_weights
 
         c = self.config
+        plain = copy.deepcopy(self.net).cpu()
+        exported_round = self.round - 1
+        if c.export == "best-probe" and self.best_state is not None and self.best_round is not None:
+            plain.load_state_dict(self.best_state)
+            exported_round = self.best_round
         descriptor = DescriptorConfig(volume=c.descriptor_volume, unknown_space=c.unknown_space)  # type: ignore[arg-type]
         meta = WeightsMetadata.for_network(
             self.net,
@@ -511,8 +540,11 @@ class Trainer:
                 "config": c.to_dict(),
                 "rounds": self.round,
                 "final_probe_success": self.metrics[-1]["probe_success"] if self.metrics else None,
+                "exported_round": exported_round,
+                "exported_probe_success": self.metrics[exported_round]["probe_success"]
+                if 0 <= exported_round < len(self.metrics)
+                else None,
             },
         )
-        plain = copy.deepcopy(self.net).cpu()
         plain.to(memory_format=torch.contiguous_format)  # type: ignore[call-overload]  # portable layout
         return save_weights(path, plain, meta, half=half)
