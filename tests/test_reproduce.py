@@ -54,6 +54,20 @@ def test_table1_writes_its_files_and_reuses_runs_and_cells(tmp_path):
     assert again["runs"]["bottle-isolation"]["reused"]
     assert [d["rate"] for d in again["cells"]] == [d["rate"] for d in doc["cells"]]
     assert all(d["eval_seconds"] == 0.0 for d in again["cells"])  # read back, not re-evaluated
+    # Other weights in the run folder (a retrained run): its cells are evaluated afresh, the
+    # baselines' are still read back.
+    import torch
+
+    from pydesc.learn.weights import load_weights, save_weights
+
+    weights = tmp_path / "runs" / "bottle-isolation-s0" / "weights.pt"
+    net, meta = load_weights(weights)
+    with torch.no_grad():
+        next(iter(net.parameters())).add_(0.01)
+    save_weights(weights, net, meta)
+    third = reproduce_table1(**kwargs)
+    redone = {d["row"] for d in third["cells"] if d["eval_seconds"] > 0.0}
+    assert redone == {"isolation"}
 
 
 def test_a_run_folder_with_another_config_is_refused(tmp_path):

@@ -121,15 +121,22 @@ class QPolicy:
     def __init__(self, net: TwoStepQNet | MultiStepQNet, name: str = "q-network") -> None:
         self.scorer = QScorer(inference_copy(net))
         self.name = name
+        self.fingerprint: str | None = None
+        """SHA-256 of the weights file it was loaded from (None when built from a network), so
+        that saved evaluations of other weights under the same name are not mistaken for its."""
 
     @classmethod
     def from_weights(cls, path: str | os.PathLike[str], name: str = "q-network") -> QPolicy:
         """The greedy policy of a weights file (or shipped weights name; :mod:`pydesc.learn.weights`)."""
-        from pydesc.learn.weights import load_weights
+        import hashlib
+
+        from pydesc.learn.weights import load_weights, resolve_weights
 
         net, _ = load_weights(path)
         assert isinstance(net, TwoStepQNet | MultiStepQNet)
-        return cls(net, name)
+        policy = cls(net, name)
+        policy.fingerprint = hashlib.sha256(resolve_weights(path).read_bytes()).hexdigest()
+        return policy
 
     def begin_episode(self, obs: dict[str, Any], info: dict[str, Any]) -> None:
         pass

@@ -3,8 +3,10 @@
 A *cell* is one policy evaluated greedily in one environment on the shared test scenes
 (:func:`pydesc.evaluation.evaluate_many`). Its per-episode JSON goes to
 ``<episodes_dir>/<policy>.json``; when that file is complete and was made with the same
-environment, overrides, seed and episode count, the cell is read back instead of re-run, so a
-reproduction that was interrupted picks up where it stopped.
+environment, overrides, seed and episode count — and, for a policy loaded from a weights file,
+the same file (its SHA-256 in ``<policy>.weights-sha256`` beside it) — the cell is read back
+instead of re-run, so a reproduction that was interrupted picks up where it stopped and a
+retrained run is evaluated afresh.
 """
 
 from __future__ import annotations
@@ -67,9 +69,18 @@ def _overrides_json(overrides: dict[str, Any]) -> Any:
     return json.loads(json.dumps(overrides, default=repr))
 
 
-def _cached(path: Path, env_id: str, overrides: dict[str, Any], episodes: int, seed: int) -> Cell | None:
+def _fingerprint_file(path: Path) -> Path:
+    return path.with_name(path.stem + ".weights-sha256")
+
+
+def _cached(
+    path: Path, env_id: str, overrides: dict[str, Any], episodes: int, seed: int, fingerprint: str | None
+) -> Cell | None:
     if not path.is_file():
         return None
+    stored = _fingerprint_file(path)
+    if (stored.read_text().strip() if stored.is_file() else None) != fingerprint:
+        return None  # made with other weights (or none recorded): evaluate again
     try:
         d = json.loads(path.read_text())
     except (OSError, json.JSONDecodeError):
@@ -82,6 +93,11 @@ def _cached(path: Path, env_id: str, overrides: dict[str, Any], episodes: int, s
         and d.get("env_overrides") == _overrides_json(overrides)
     )
     return Cell.from_result_dict(d) if same else None
+
+
+def _fingerprint(policy: Policy) -> str | None:
+    value = getattr(policy, "fingerprint", None)
+    return value if isinstance(value, str) else None
 
 
 def evaluate_cells(
@@ -100,7 +116,9 @@ def evaluate_cells(
     cells: dict[str, Cell] = {}
     todo = []
     for policy in policies:
-        cell = _cached(episodes_dir / f"{policy.name}.json", env_id, overrides, episodes, seed)
+        cell = _cached(
+            episodes_dir / f"{policy.name}.json", env_id, overrides, episodes, seed, _fingerprint(policy)
+        )
         if cell is None:
             todo.append(policy)
         else:
@@ -113,6 +131,12 @@ def evaluate_cells(
         seconds = time.perf_counter() - t0
         for result in comparison.results:
             cells[result.policy] = Cell.from_result_dict(result.to_dict(), seconds)
+        for policy in todo:
+            stored = _fingerprint_file(episodes_dir / f"{policy.name}.json")
+            if _fingerprint(policy) is None:
+                stored.unlink(missing_ok=True)
+            else:
+                stored.write_text(f"{_fingerprint(policy)}\n")
     return {p.name: cells[p.name] for p in policies}
 
 
