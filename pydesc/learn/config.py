@@ -282,7 +282,8 @@ PRESETS: dict[str, dict[str, Any]] = {
     # held grasp is labelled with the reward of all 42 places, and 20 unchosen candidates per scene
     # are labelled too — so one image-branch pass per SGD sample teaches 43 outputs. 12 rounds of
     # 50 scenes × 20 episodes, 1000 Adam steps each, ε 1.0 → 0.1 by 0.1, a last greedy round:
-    # ~2.5 min per round here. Multi-step runs keep the paper's Sarsa labels (places move objects).
+    # ~2.5 min per round here; weights.pt is the best-probed round's network. Multi-step runs keep
+    # the paper's Sarsa labels (places move objects).
     "laptop": {
         "place_labels": "all",
         "hindsight_grasps": 20,
