@@ -227,17 +227,19 @@ def test_shipped_weights_load_by_name_and_evaluate(capsys):
     from pydesc.learn.weights import shipped_weights
 
     shipped = shipped_weights()
-    assert "bottle-isolation" in shipped, "the package ships the isolation-trained bottle network"
+    assert {"bottle-isolation", "bottle-clutter"} <= set(shipped), "the trained bottle networks ship"
     for name, path in shipped.items():
         net, meta = load_weights(name)
         assert isinstance(net, TwoStepQNet | MultiStepQNet)
         category, _, variant = name.partition("-")
         assert meta.category == category
         assert meta.kind == ("multi-step" if variant == "regrasp" else "two-step")
+        assert meta.scenario == {"regrasp": "multi-step-isolation"}.get(variant, f"two-step-{variant}")
         assert path.stat().st_size < 8 * 2**20  # fp16: small enough to ship
         assert meta.provenance["config"]["env"]["category"] == category
-    assert main(["eval", "--weights", "bottle-isolation", "--episodes", "1", "--no-progress"]) == 0
-    assert "success" in capsys.readouterr().out
+        # Each evaluates in its own scenario by name alone.
+        assert main(["eval", "--weights", name, "--episodes", "1", "--no-progress"]) == 0
+        assert "success" in capsys.readouterr().out
 
 
 def test_an_unknown_weights_name_lists_the_shipped_ones():
