@@ -133,10 +133,11 @@ def evaluate_cells(
             cells[result.policy] = Cell.from_result_dict(result.to_dict(), seconds)
         for policy in todo:
             stored = _fingerprint_file(episodes_dir / f"{policy.name}.json")
-            if _fingerprint(policy) is None:
+            fingerprint = _fingerprint(policy)
+            if fingerprint is None:
                 stored.unlink(missing_ok=True)
             else:
-                stored.write_text(f"{_fingerprint(policy)}\n")
+                stored.write_text(f"{fingerprint}\n")
     return {p.name: cells[p.name] for p in policies}
 
 
