@@ -266,6 +266,25 @@ class MultiStepEnv:
             raise RuntimeError("MultiStepEnv.preview_place: nothing is held")
         return self._place_outcome(ep, i, ep.held)
 
+    def terminal_place_rewards(self) -> NDArray[np.float32]:
+        """Hindsight labels (privileged; for training with ``place_labels="terminal"``): for each
+        place action of the current place phase, ``(P,)`` float32 in ``obs["place_ids"]`` order,
+        the reward it would end the episode with — every final place (1 or 0), every temporary
+        place that fails (0) — and NaN for a temporary place that succeeds (the episode would go
+        on: its value depends on what comes next). The episode is not changed (the oracles are
+        checks or simulate in a copy, and memoize, so the place then taken costs nothing more)."""
+        ep = self._ep()
+        if ep.phase != PHASE_PLACE or ep.held is None:
+            raise RuntimeError("MultiStepEnv.terminal_place_rewards: only while an object is held")
+        rewards = np.full(len(ep.place_ids), np.nan, np.float32)
+        for i, slot in enumerate(ep.place_ids):
+            out = self._place_outcome(ep, i, ep.held)
+            if slot >= N_TEMPORARY:
+                rewards[i] = float(out.reward)
+            elif not out.success:
+                rewards[i] = 0.0
+        return rewards
+
     # ------------------------------------------------------------------ API
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None

@@ -17,7 +17,8 @@ Presets (:data:`PRESETS`):
 * ``laptop`` — ours, the default of ``pydesc train`` and ``pydesc reproduce``: hindsight place
   labels (``place_labels="all"``, 20 hindsight grasps per scene), 12 rounds of 50 scenes × 20
   episodes, 1000 Adam steps per round; ~35 min per two-step isolation run here (BENCHMARKS.md
-  "Learning that works on this CPU"). Multi-step runs get the paper's Sarsa labels.
+  "Learning that works on this CPU"). Multi-step runs get terminal hindsight labels
+  (``place_labels="terminal"``), 500 episodes per round, 100k replay and γ 0.98.
 * ``demo`` — the README's ``pydesc demo`` (a few minutes).
 * ``tiny`` — a CI smoke budget.
 """
@@ -35,7 +36,7 @@ __all__ = ["PRESETS", "ConfigError", "TrainConfig", "preset"]
 ENV_IDS = ("two-step-isolation", "two-step-clutter", "multi-step-isolation")
 OPTIMIZERS = ("sgd", "adam")
 BACKENDS = ("local", "ray")
-PLACE_LABELS = ("taken", "all")
+PLACE_LABELS = ("taken", "all", "terminal")
 EXPORTS = ("last", "best-probe")
 
 # Environment config fields a run may set (all JSON values); others keep the env's defaults.
@@ -65,7 +66,12 @@ class TrainConfig:
     """``taken`` (paper: each episode's place is the only one labelled, Sarsa on its transitions) or
     ``all`` (ours, two-step only: hindsight labels — the simulator also reports what every other
     place would have given the held grasp, and the grasp is valued by the best place; see
-    :class:`pydesc.learn.replay.AllPlacesMemory`). ``replay_size`` then counts grasp records."""
+    :class:`pydesc.learn.replay.AllPlacesMemory`). ``replay_size`` then counts grasp records.
+    ``terminal`` (ours, multi-step only): each held grasp also gets one done transition per place
+    that would end the episode — every final place, every failing temporary place — labelled with
+    the reward the simulator reports (:meth:`pydesc.envs.multi_step.MultiStepEnv.terminal_place_rewards`);
+    the taken actions keep the paper's Sarsa targets, so a temporary place is still valued by what
+    followed it."""
     hindsight_grasps: int = 0
     """With ``place_labels="all"``: per scene and round, also label this many random candidates
     that no episode chose (more grasp records per scene build; 0 = only the episodes' grasps)."""
@@ -134,6 +140,11 @@ class TrainConfig:
             raise ConfigError(
                 "invalid config `place_labels`: 'all' is for the two-step environments only "
                 "(multi-step places change the scene)"
+            )
+        if self.place_labels == "terminal" and not self.multi_step:
+            raise ConfigError(
+                "invalid config `place_labels`: 'terminal' is for the multi-step environment only "
+                "(two-step runs label every place with 'all')"
             )
         if (
             isinstance(self.hindsight_grasps, bool)
@@ -253,6 +264,17 @@ class TrainConfig:
 
 
 _MULTI_STEP_PAPER = {"rounds": 150, "gamma": 0.98, "replay_size": 50_000, "eps_min": 0.05}
+# Ours, the multi-step ``laptop`` preset (issue 6; BENCHMARKS.md "Regrasping on this CPU"): the
+# two-step laptop schedule with terminal hindsight labels (every final place and every failing
+# temporary place of each held grasp) and the paper's multi-step γ. An episode re-senses the
+# scene after each temporary place (~0.3 s each here), so a round is 500 episodes (50 scenes ×
+# 10), and the replay holds 100k transitions (~25 labelled places per held grasp).
+_MULTI_STEP_LAPTOP = {
+    "place_labels": "terminal",
+    "episodes_per_scene": 10,
+    "replay_size": 100_000,
+    "gamma": 0.98,
+}
 
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
@@ -282,8 +304,8 @@ PRESETS: dict[str, dict[str, Any]] = {
     # held grasp is labelled with the reward of all 42 places, and 20 unchosen candidates per scene
     # are labelled too — so one image-branch pass per SGD sample teaches 43 outputs. 12 rounds of
     # 50 scenes × 20 episodes, 1000 Adam steps each, ε 1.0 → 0.1 by 0.1, a last greedy round:
-    # ~2.5 min per round here; weights.pt is the best-probed round's network. Multi-step runs keep
-    # the paper's Sarsa labels (places move objects).
+    # ~2.5 min per round here; weights.pt is the best-probed round's network. Multi-step runs get
+    # terminal hindsight labels instead (_MULTI_STEP_LAPTOP: places move objects).
     "laptop": {
         "place_labels": "all",
         "hindsight_grasps": 20,
@@ -356,9 +378,12 @@ def preset(name: str, env_id: str = "two-step-isolation", **changes: Any) -> Tra
         values.update(_MULTI_STEP_PAPER)
     values.update(PRESETS[name])
     if env_id.startswith("multi-step"):
-        # Hindsight place labels are two-step only (a multi-step place moves the object).
+        # The two-step hindsight labels do not apply (a multi-step place moves the object);
+        # the laptop preset labels the places that end the episode instead.
         values.pop("place_labels", None)
         values.pop("hindsight_grasps", None)
+        if name == "laptop":
+            values.update(_MULTI_STEP_LAPTOP)
     values["env"] = {"category": category, **PRESETS[name].get("env", {})}
     values.update(changes)
     return TrainConfig(**values)

@@ -28,7 +28,15 @@ from pydesc.envs.two_step import PHASE_GRASP
 from pydesc.learn.networks import MultiStepQNet, TwoStepQNet
 from pydesc.learn.policy import QScorer, inference_copy, single_thread
 
-__all__ = ["EpisodeRecord", "UnitResult", "UnitSpec", "inference_copy", "run_unit", "single_thread"]
+__all__ = [
+    "EpisodeRecord",
+    "TerminalLabels",
+    "UnitResult",
+    "UnitSpec",
+    "inference_copy",
+    "run_unit",
+    "single_thread",
+]
 
 ZERO_KEY = -1
 
@@ -46,8 +54,9 @@ class UnitSpec:
     weights_key: str = ""
     """Identifies the network version (the worker reloads its copy when this changes)."""
     all_places: bool = False
-    """Two-step only: also record the reward of every place for each held grasp (hindsight labels,
-    ``TrainConfig.place_labels == "all"``)."""
+    """Two-step: also record the reward of every place for each held grasp (hindsight labels,
+    ``TrainConfig.place_labels == "all"``). Multi-step: record the reward of every place that
+    would end the episode (``TrainConfig.place_labels == "terminal"``)."""
     hindsight_grasps: int = 0
     """Two-step with ``all_places``: also label this many random candidates of the scene that no
     episode chose (:meth:`pydesc.envs.two_step.TwoStepEnv.hindsight_grasp`)."""
@@ -68,6 +77,22 @@ class EpisodeRecord:
     place_rewards: NDArray[np.float32] | None = None
     """With ``UnitSpec.all_places``: the reward of each of the 42 places for the held grasp (NaN =
     not available in this scene); None when no grasp was held."""
+    terminal_places: list[TerminalLabels] = field(default_factory=list)
+    """Multi-step with ``UnitSpec.all_places``: per held grasp, the places that would have ended
+    the episode and their rewards (the place actually taken left out: it is a transition already)."""
+
+
+@dataclass
+class TerminalLabels:
+    """Hindsight labels of one held grasp in the multi-step environment."""
+
+    held_key: int
+    """Image key of the held grasp's descriptor (the state image of the place phase)."""
+    state_vector: NDArray[np.float32]
+    action_vectors: NDArray[np.float32]
+    """``(K, 51)``: the labelled place actions."""
+    rewards: NDArray[np.float32]
+    """``(K,)``: what each would have ended the episode with."""
 
 
 @dataclass
@@ -174,6 +199,7 @@ def _episode(env, obs, info, spec, rng, scorer, multi, images, key_of, alive) ->
     epsilon = spec.epsilon
     rec = EpisodeRecord(object_ids=tuple(info.get("object_ids", ())))
     held_key = ZERO_KEY
+    terminal: tuple[int, dict[str, Any], NDArray[np.float32]] | None = None  # awaiting the place
     while True:
         n = len(obs["action_vectors"])
         if rng.random() < epsilon:
@@ -194,12 +220,17 @@ def _episode(env, obs, info, spec, rng, scorer, multi, images, key_of, alive) ->
             # Afterstate: the chosen grasp's descriptor, or the held one for a place.
             rec.image_keys.append((key if grasp_phase else held_key,))
             rec.vectors.append(vec)
+        if terminal is not None:  # the place of this step is a transition already: not a label
+            rec.terminal_places.append(_terminal_labels(*terminal, taken=a))
+            terminal = None
         obs, reward, terminated, truncated, info = env.step(a)
         rec.rewards.append(float(reward))
         if grasp_phase and info.get("grasp_success"):
             held_key = key
             if spec.all_places and not multi and not terminated:
                 rec.place_rewards = env.all_place_rewards()
+            if spec.all_places and multi and not (terminated or truncated):
+                terminal = (key, obs, env.terminal_place_rewards())
         if info.get("action_kind") == "place" and not terminated:
             rec.temporary_places += 1
         if terminated or truncated:
@@ -207,6 +238,19 @@ def _episode(env, obs, info, spec, rng, scorer, multi, images, key_of, alive) ->
             rec.discarded = bool(info.get("discarded", False))
             rec.reason = _reason(info, truncated)
             return rec
+
+
+def _terminal_labels(
+    held_key: int, obs: dict[str, Any], rewards: NDArray[np.float32], taken: int
+) -> TerminalLabels:
+    keep = np.isfinite(rewards)
+    keep[taken] = False
+    return TerminalLabels(
+        held_key,
+        np.array(obs["state_vector"], np.float32),
+        np.array(obs["action_vectors"][keep], np.float32),
+        rewards[keep].astype(np.float32),
+    )
 
 
 def _reason(info: dict[str, Any], truncated: bool) -> str:

@@ -4,7 +4,10 @@ One round:
 
 1. **collect** ``scenes_per_round`` units of ``episodes_per_scene`` ε-greedy episodes with the
    current network (fixed during the round; :mod:`pydesc.learn.episodes`, :mod:`~.rollouts`);
-2. append their transitions to the FIFO replay (the newest ``replay_size`` are kept);
+2. append their transitions to the FIFO replay (the newest ``replay_size`` are kept) — with
+   ``place_labels="terminal"`` (multi-step) also one done transition per place that would have
+   ended the episode for each held grasp, labelled with its simulated reward (with ``"all"``,
+   two-step, grasp records with every place's reward instead: :class:`AllPlacesMemory`);
 3. **label** every stored transition with ``r + γ·Q(x′)`` (Sarsa: ``x′`` is the input actually
    chosen next) using the network *as it was before this round's SGD*, or ``r`` if terminal;
 4. **SGD**: ``sgd_steps`` steps of batch ``batch_size`` on the squared error, the learning rate
@@ -97,6 +100,7 @@ class Trainer:
         self.net.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
         self.multi = config.multi_step
         self.all_places = config.place_labels == "all"
+        self.terminal_places = config.place_labels == "terminal"
         self.optimizer = self._make_optimizer()
         self.replay = self._make_replay()
         self.metrics: list[dict[str, Any]] = []
@@ -217,7 +221,7 @@ class Trainer:
                 episodes,
                 eps,
                 weights_key=f"round{round_index}",
-                all_places=self.all_places and stream == 0,
+                all_places=(self.all_places or self.terminal_places) and stream == 0,
                 hindsight_grasps=c.hindsight_grasps if stream == 0 else 0,
             )
             for u in range(count)
@@ -331,6 +335,12 @@ class Trainer:
                     nx_vec = None if last else ep.vectors[t + 1]
                     self.replay.add(x_img, ep.vectors[t], ep.rewards[t], last, nx_img, nx_vec)
                     added += 1
+                for labels in ep.terminal_places:  # place_labels = "terminal": done transitions
+                    x_img = np.array([slot(labels.held_key), -1], np.int64)
+                    for vec, reward in zip(labels.action_vectors, labels.rewards, strict=True):
+                        x_vec = np.concatenate([labels.state_vector, vec])
+                        self.replay.add(x_img, x_vec, float(reward), True, None, None)
+                        added += 1
         return added
 
     def _add_all_places(self, results: list[UnitResult], memory: AllPlacesMemory) -> int:

@@ -1,0 +1,121 @@
+"""Terminal hindsight labels for the multi-step environment (``place_labels="terminal"``, ours,
+issue 6): the labels are what the places really do when played, the trainer stores them as done
+transitions beside the taken ones, and the laptop preset uses them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pydesc.envs import make
+from pydesc.envs.multi_step import N_TEMPORARY, STATE_DIM
+from pydesc.learn.config import ConfigError, preset
+from pydesc.learn.episodes import UnitSpec, run_unit
+from pydesc.learn.sarsa import Trainer
+
+ENV = {"category": "mug", "n_samples": 30}
+
+
+def _held(env, seed: int):
+    """Reset to the scene of ``seed`` and grasp the first candidate that holds the mug."""
+    obs, _ = env.reset(seed=seed)
+    for g in range(len(obs["action_vectors"])):
+        if env.preview_grasp(g).success:
+            obs, _, terminated, _, _ = env.step(g)
+            assert not terminated
+            return g, obs
+    pytest.skip(f"no candidate holds the mug in scene {seed}")
+
+
+def test_terminal_place_rewards_are_what_each_place_does_when_played():
+    env = make("multi-step-isolation", **ENV)
+    grasp, obs = _held(env, 5)
+    labels = env.terminal_place_rewards()
+    ids = obs["place_ids"]
+    assert labels.shape == (len(ids),) and labels.dtype == np.float32
+    # Every final place is labelled; a temporary place is labelled only if it fails.
+    assert np.isfinite(labels[ids >= N_TEMPORARY]).all()
+    assert set(np.unique(labels[np.isfinite(labels)])) <= {0.0, 1.0}
+    checked = {"final": 0, "bad temporary": 0, "good temporary": 0}
+    for i in range(len(ids)):
+        _, again = _held(env, 5)
+        assert np.array_equal(again["place_ids"], ids)
+        _, reward, terminated, _, info = env.step(i)
+        if np.isnan(labels[i]):  # a temporary place that works: the episode goes on, re-sensed
+            assert ids[i] < N_TEMPORARY and info["place_success"]
+            assert not terminated or info.get("no_grasps")
+            checked["good temporary"] += 1
+        else:
+            assert terminated and reward == labels[i]
+            checked["final" if ids[i] >= N_TEMPORARY else "bad temporary"] += 1
+    assert checked["final"] == 16 and checked["good temporary"] > 0
+    with pytest.raises(RuntimeError, match="held"):
+        env.reset(seed=5)
+        env.terminal_place_rewards()
+
+
+def test_units_record_terminal_labels_without_the_place_taken():
+    spec = UnitSpec("multi-step-isolation", _env_json(), 11, 4, 1.0, all_places=True)
+    result = run_unit(spec, None)
+    held = 0
+    for ep in result.episodes:
+        # One set of labels per held grasp that was followed by a place.
+        places_taken = sum(1 for v in ep.vectors if v[STATE_DIM + 1] or v[STATE_DIM + 2])
+        assert len(ep.terminal_places) == places_taken
+        for labels in ep.terminal_places:
+            held += 1
+            assert labels.state_vector[0] == 1.0  # holding
+            assert len(labels.action_vectors) == len(labels.rewards) <= 47
+            assert np.isfinite(labels.rewards).all()
+            # The place this episode took is not among them.
+            t = next(t for t, k in enumerate(ep.image_keys) if k == (labels.held_key, -1))
+            taken = ep.vectors[t][len(labels.state_vector) :]
+            assert not any(np.array_equal(taken, v) for v in labels.action_vectors)
+    assert held > 0
+    plain = run_unit(UnitSpec("multi-step-isolation", _env_json(), 11, 4, 1.0), None)
+    assert all(not ep.terminal_places for ep in plain.episodes)
+    # The labels change nothing else: the same episodes either way.
+    assert [e.rewards for e in plain.episodes] == [e.rewards for e in result.episodes]
+
+
+def _env_json() -> str:
+    import json
+
+    return json.dumps({"env": ENV, "descriptor": {}, "pool_seeds": None}, sort_keys=True)
+
+
+def test_the_trainer_stores_terminal_labels_as_done_transitions(tmp_path):
+    cfg = preset(
+        "tiny",
+        "multi-step-isolation",
+        rounds=1,
+        scenes_per_round=2,
+        episodes_per_scene=2,
+        sgd_steps=2,
+        probe_episodes=1,
+        gamma=0.98,
+        place_labels="terminal",
+        env=ENV,
+    )
+    trainer = Trainer(cfg, tmp_path / "run", progress=False)
+    summary = trainer.train()
+    m, n = trainer.replay, len(trainer.replay)
+    assert n == summary.metrics[0]["transitions_added"]
+    # Label transitions: the held descriptor as state image, no action image, a place vector, done.
+    is_place = (m.x_vec[:n, STATE_DIM + 1] + m.x_vec[:n, STATE_DIM + 2]) > 0
+    labels = is_place & m.done[:n] & (m.x_img[:n, 0] >= 0) & (m.x_img[:n, 1] == -1)
+    taken_places = sum(1 for i in range(n) if is_place[i])
+    assert labels.sum() > 16 and taken_places > labels.sum() / 47
+    assert set(np.unique(m.reward[:n][labels])) <= {0.0, 1.0}
+    targets = trainer.label()
+    assert np.allclose(targets[m.done[:n]], m.reward[:n][m.done[:n]])
+
+
+def test_terminal_labels_are_multi_step_only_and_the_laptop_preset_uses_them():
+    with pytest.raises(ConfigError, match="multi-step environment only"):
+        preset("tiny", "two-step-isolation", place_labels="terminal")
+    laptop = preset("laptop", "multi-step-isolation")
+    assert laptop.place_labels == "terminal" and laptop.hindsight_grasps == 0
+    assert (laptop.gamma, laptop.episodes_per_scene, laptop.replay_size) == (0.98, 10, 100_000)
+    assert preset("paper", "multi-step-isolation").place_labels == "taken"
+    assert preset("laptop", "two-step-isolation").place_labels == "all"
