@@ -117,5 +117,42 @@ def test_terminal_labels_are_multi_step_only_and_the_laptop_preset_uses_them():
     laptop = preset("laptop", "multi-step-isolation")
     assert laptop.place_labels == "terminal" and laptop.hindsight_grasps == 0
     assert (laptop.gamma, laptop.episodes_per_scene, laptop.replay_size) == (0.98, 10, 100_000)
+    assert laptop.fused_adam and not preset("laptop", "two-step-isolation").fused_adam
+    with pytest.raises(ConfigError, match="fused_adam"):
+        preset("tiny", "two-step-isolation", optimizer="sgd", fused_adam=True)
     assert preset("paper", "multi-step-isolation").place_labels == "taken"
     assert preset("laptop", "two-step-isolation").place_labels == "all"
+
+
+def test_batched_q_with_distinct_images_once_equals_the_plain_forward_pass(tmp_path):
+    import torch
+
+    cfg = preset(
+        "tiny",
+        "multi-step-isolation",
+        rounds=1,
+        scenes_per_round=1,
+        episodes_per_scene=2,
+        sgd_steps=1,
+        probe_episodes=0,
+        place_labels="terminal",
+        env=ENV,
+    )
+    trainer = Trainer(cfg, tmp_path / "run", progress=False)
+    trainer.train()
+    m, net = trainer.replay, trainer.net
+    idx = np.random.default_rng(0).integers(len(m), size=64)
+    assert (m.x_img[idx, 1] == -1).sum() > 1  # repeated zero action images: the case it shortcuts
+    fast = trainer.q_batch(idx)
+    vec = torch.from_numpy(m.x_vec[idx])
+    si = torch.from_numpy(m.images.gather(m.x_img[idx, 0]))
+    ai = torch.from_numpy(m.images.gather(m.x_img[idx, 1]))
+    plain = net(si, vec[:, :STATE_DIM], ai, vec[:, STATE_DIM:])
+    assert torch.allclose(fast, plain, atol=1e-5)
+    # The gradients agree too (one SGD step would be the same).
+    grads = []
+    for q in (fast, plain):
+        net.zero_grad()
+        q.sum().backward(retain_graph=True)
+        grads.append(torch.cat([p.grad.flatten() for p in net.parameters()]))
+    assert torch.allclose(grads[0], grads[1], rtol=1e-4, atol=1e-5)

@@ -18,7 +18,8 @@ Presets (:data:`PRESETS`):
   labels (``place_labels="all"``, 20 hindsight grasps per scene), 12 rounds of 50 scenes × 20
   episodes, 1000 Adam steps per round; ~35 min per two-step isolation run here (BENCHMARKS.md
   "Learning that works on this CPU"). Multi-step runs get terminal hindsight labels
-  (``place_labels="terminal"``), 500 episodes per round, 100k replay and γ 0.98.
+  (``place_labels="terminal"``), 500 episodes and 600 fused-Adam steps per round, 100k replay
+  and γ 0.98.
 * ``demo`` — the README's ``pydesc demo`` (a few minutes).
 * ``tiny`` — a CI smoke budget.
 """
@@ -87,6 +88,10 @@ class TrainConfig:
     """The learning rate is halved every this many steps and reset at each round's start."""
     momentum: float = 0.9
     weight_decay: float = 5e-4
+    fused_adam: bool = False
+    """Ours: Adam's fused kernel (one pass over all parameters; its steps cost ~⅓ on this CPU, see
+    BENCHMARKS.md "Regrasping on this CPU"). The same algorithm, not bit-identical to the default
+    kernel, so runs trained without it keep it off (their results stay reproducible)."""
     gamma: float = 1.0
     eps_start: float = 1.0
     eps_step: float = 0.05
@@ -184,6 +189,10 @@ class TrainConfig:
                 raise ConfigError(f"invalid config `{name}`: expected a finite number >= 0, got {v!r}")
         if not self.lr > 0:
             raise ConfigError(f"invalid config `lr`: must be > 0, got {self.lr!r}")
+        if not isinstance(self.fused_adam, bool):
+            raise ConfigError(f"invalid config `fused_adam`: expected true or false, got {self.fused_adam!r}")
+        if self.fused_adam and self.optimizer != "adam":
+            raise ConfigError("invalid config `fused_adam`: needs optimizer = 'adam'")
         for name in ("momentum", "gamma", "eps_start", "eps_step", "eps_min"):
             fraction(name)
         if self.eps_min > self.eps_start:
@@ -268,12 +277,15 @@ _MULTI_STEP_PAPER = {"rounds": 150, "gamma": 0.98, "replay_size": 50_000, "eps_m
 # two-step laptop schedule with terminal hindsight labels (every final place and every failing
 # temporary place of each held grasp) and the paper's multi-step γ. An episode re-senses the
 # scene after each temporary place (~0.3 s each here), so a round is 500 episodes (50 scenes ×
-# 10), and the replay holds 100k transitions (~25 labelled places per held grasp).
+# 10), and the replay holds 100k transitions (~30 labelled places per held grasp). Its network
+# has two image branches, so an SGD step costs twice the two-step one: 600 steps, fused Adam.
 _MULTI_STEP_LAPTOP = {
     "place_labels": "terminal",
     "episodes_per_scene": 10,
     "replay_size": 100_000,
     "gamma": 0.98,
+    "sgd_steps": 600,
+    "fused_adam": True,
 }
 
 PRESETS: dict[str, dict[str, Any]] = {

@@ -16,7 +16,7 @@ from typing import IO, Any
 
 import torch
 
-from pydesc.learn.config import TrainConfig
+from pydesc.learn.config import ConfigError, TrainConfig
 
 __all__ = [
     "CHECKPOINT_FORMAT",
@@ -85,7 +85,13 @@ def read_checkpoint(run_dir: Path, config: TrainConfig) -> dict[str, Any] | None
         ) from None
     if not isinstance(ck, dict) or ck.get("format") != CHECKPOINT_FORMAT:
         raise CheckpointError(f"checkpoint {path} has an unknown format")
-    if ck.get("config") != config.to_dict():
+    # Compared as configs, not dicts: a checkpoint written before a field with a default existed
+    # belongs to the same run.
+    try:
+        same = TrainConfig.from_dict(ck.get("config")) == config
+    except ConfigError:
+        same = False
+    if not same:
         raise CheckpointError(f"checkpoint {path} belongs to another configuration")
     if not isinstance(ck.get("round"), int) or not isinstance(ck.get("metrics"), str):
         raise CheckpointError(f"checkpoint {path} lacks its round index or metrics")

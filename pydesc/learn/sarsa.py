@@ -126,7 +126,9 @@ class Trainer:
     def _make_optimizer(self) -> torch.optim.Optimizer:
         c = self.config
         if c.optimizer == "adam":
-            return torch.optim.Adam(self.net.parameters(), lr=c.lr, weight_decay=c.weight_decay)
+            return torch.optim.Adam(
+                self.net.parameters(), lr=c.lr, weight_decay=c.weight_decay, fused=c.fused_adam or None
+            )
         return torch.optim.SGD(
             self.net.parameters(), lr=c.lr, momentum=c.momentum, weight_decay=c.weight_decay
         )
@@ -486,21 +488,36 @@ class Trainer:
         """``sgd_steps`` minibatch steps on the squared error; returns the loss of each step."""
         if self.all_places:
             return self._sgd_all_places(labels, rng)
-        m, net, dev = self.replay, self.net, self.device
+        m, dev = self.replay, self.device
         assert isinstance(m, ReplayMemory)
         y_all = torch.from_numpy(labels)
 
         def loss_of(idx: np.ndarray) -> torch.Tensor:
-            vec = torch.from_numpy(m.x_vec[idx]).to(dev)
-            if isinstance(net, MultiStepQNet):
-                si = torch.from_numpy(m.images.gather(m.x_img[idx, 0])).to(dev)
-                ai = torch.from_numpy(m.images.gather(m.x_img[idx, 1])).to(dev)
-                q = net(si, vec[:, : net.state_dim], ai, vec[:, net.state_dim :])
-            else:
-                q = net(torch.from_numpy(m.images.gather(m.x_img[idx, 0])).to(dev), vec)
-            return torch.mean((q - y_all[idx].to(dev)) ** 2)
+            return torch.mean((self.q_batch(idx) - y_all[idx].to(dev)) ** 2)
 
         return self._sgd_loop(len(m), loss_of, rng)
+
+    def q_batch(self, idx: np.ndarray) -> torch.Tensor:
+        """Q of replay transitions ``idx`` with the training network (differentiable). Each image
+        branch sees each *distinct* slot of the batch once — the zero image above all, which is
+        the action image of every place and the state image of every first grasp — and its
+        features are indexed back: the same function and gradients (the branches have no batch
+        statistics) for ~half the image passes of a multi-step batch."""
+        m, net, dev = self.replay, self.net, self.device
+        assert isinstance(m, ReplayMemory)
+        vec = torch.from_numpy(m.x_vec[idx]).to(dev)
+
+        def features(branch: torch.nn.Module, slots: np.ndarray) -> torch.Tensor:
+            uniq, inverse = np.unique(slots, return_inverse=True)
+            f = branch(torch.from_numpy(m.images.gather(uniq)).to(dev))
+            return f[torch.from_numpy(inverse.reshape(-1)).to(dev)]
+
+        if isinstance(net, MultiStepQNet):
+            sd = net.state_dim
+            fs, fa = features(net.state_image, m.x_img[idx, 0]), features(net.action_image, m.x_img[idx, 1])
+            return net.head(fs, vec[:, :sd], fa, vec[:, sd:])
+        assert isinstance(net, TwoStepQNet)
+        return net.head(features(net.image, m.x_img[idx, 0]), vec)
 
     # ------------------------------------------------------------------ files
     def _checkpoint(self) -> None:
