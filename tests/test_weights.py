@@ -222,12 +222,47 @@ def test_fifteen_channel_weights_round_trip(tmp_path):
         check_compatible(meta, DescriptorConfig())
 
 
+def test_int8_round_trip_is_within_half_a_step_and_fits_the_shipping_bound(tmp_path):
+    torch.manual_seed(4)
+    net = MultiStepQNet(12, 53, 51)
+    p16 = save_weights(tmp_path / "m16.pt", net, _meta(net), half=True)
+    p8 = save_weights(tmp_path / "m8.pt", net, _meta(net), int8=True)
+    assert os.path.getsize(p16) > 8 * 2**20 > os.path.getsize(p8)  # why int8 exists
+    loaded, meta = load_weights(p8)
+    assert isinstance(loaded, MultiStepQNet) and meta == _meta(net)
+    stored = torch.load(p8, weights_only=True)["state_dict"]
+    for k, v in net.state_dict().items():
+        got = loaded.state_dict()[k]
+        assert got.dtype == torch.float32
+        if stored[k].dtype == torch.int8:  # the two FC-500 matrices
+            step = v.abs().amax(dim=1, keepdim=True) / 127.0
+            assert torch.all((got - v).abs() <= 0.5 * step * 1.01 + 1e-6)
+            assert tuple(stored[k + "@scale"].shape) == (v.shape[0],)
+        else:
+            torch.testing.assert_close(got, v, atol=1e-3, rtol=1e-3)
+    assert sum(t.dtype == torch.int8 for t in stored.values()) == 2
+    g = torch.Generator().manual_seed(2)
+    images = torch.randint(0, 256, (6, 12, 60, 60), generator=g, dtype=torch.uint8)
+    sv, av = torch.rand(6, 53, generator=g), torch.rand(6, 51, generator=g)
+    with torch.no_grad():
+        torch.testing.assert_close(
+            loaded(images, sv, images, av), net(images, sv, images, av), atol=2e-2, rtol=2e-2
+        )
+    # A scale without its matrix, or a matrix without its scale, is a clear error.
+    payload = torch.load(p8, weights_only=True)
+    del payload["state_dict"]["state_image.fc1.weight@scale"]
+    payload["sha256"] = _digest(payload["metadata"], payload["state_dict"])
+    _write_payload(tmp_path / "bad.pt", payload)
+    with pytest.raises(WeightsError, match="without a scale"):
+        load_weights(tmp_path / "bad.pt")
+
+
 def test_shipped_weights_load_by_name_and_evaluate(capsys):
     from pydesc.cli import main
     from pydesc.learn.weights import shipped_weights
 
     shipped = shipped_weights()
-    assert {"bottle-isolation", "bottle-clutter"} <= set(shipped), "the trained bottle networks ship"
+    assert {"bottle-isolation", "bottle-clutter", "mug-clutter"} <= set(shipped), "the trained networks ship"
     for name, path in shipped.items():
         net, meta = load_weights(name)
         assert isinstance(net, TwoStepQNet | MultiStepQNet)
@@ -235,7 +270,7 @@ def test_shipped_weights_load_by_name_and_evaluate(capsys):
         assert meta.category == category
         assert meta.kind == ("multi-step" if variant == "regrasp" else "two-step")
         assert meta.scenario == {"regrasp": "multi-step-isolation"}.get(variant, f"two-step-{variant}")
-        assert path.stat().st_size < 8 * 2**20  # fp16: small enough to ship
+        assert path.stat().st_size < 8 * 2**20  # fp16 (int8 for multi-step): small enough to ship
         assert meta.provenance["config"]["env"]["category"] == category
         # Each evaluates in its own scenario by name alone.
         assert main(["eval", "--weights", name, "--episodes", "1", "--no-progress"]) == 0

@@ -13,12 +13,19 @@ detect a flipped byte inside a stored tensor, and a silently corrupted network i
 outcome; the digest covers the metadata (canonical JSON) and every tensor's bytes, in key order.
 
 ``half=True`` stores floating tensors as float16 (about half the size); loading casts back to
-float32. ``metadata`` is :class:`WeightsMetadata`: network kind, channels, vector sizes, the
-descriptor configuration the network was trained on, category, scenario and free provenance.
-Every failure to read or check a file raises :class:`WeightsError` (a ``ValueError``) whose message
-names the file and says what is wrong.
+float32. ``int8=True`` (for shipping the two-branch multi-step network, 14 MiB in float16) also
+stores each large matrix (:data:`INT8_MIN_ELEMENTS` entries or more: the image branches' first
+FC layers, 97 % of the parameters) as int8 with a float32 scale per output row (symmetric, round
+to nearest: entry error ≤ half a step, ~0.4 % of the row's largest weight), under ``<name>`` and
+``<name>@scale``; loading multiplies it back.
 
-**Shipped weights.** Trained fp16 networks ship in ``pydesc/assets/weights/<name>.pt``
+``metadata`` is :class:`WeightsMetadata`: network kind, channels, vector sizes, the descriptor
+configuration the network was trained on, category, scenario and free provenance. Every failure
+to read or check a file raises :class:`WeightsError` (a ``ValueError``) whose message names the
+file and says what is wrong.
+
+**Shipped weights.** Trained fp16 networks (int8 for the multi-step one) ship in
+``pydesc/assets/weights/<name>.pt``
 (:func:`shipped_weights`); :func:`load_weights` accepts such a name wherever a path is expected,
 so ``pydesc eval --weights bottle-clutter`` and ``pydesc plan ... --weights mug-clutter`` work
 without training first. How each was trained is in its metadata's provenance and in README.md.
@@ -44,6 +51,7 @@ from pydesc.learn.networks import MultiStepQNet, TwoStepQNet
 __all__ = [
     "FORMAT_NAME",
     "FORMAT_VERSION",
+    "INT8_MIN_ELEMENTS",
     "NETWORK_KINDS",
     "WeightsError",
     "WeightsMetadata",
@@ -54,6 +62,10 @@ __all__ = [
     "save_weights",
     "shipped_weights",
 ]
+
+INT8_MIN_ELEMENTS = 1_000_000
+"""With ``int8=True``, matrices at least this large are stored as int8 (see the module docstring)."""
+SCALE_SUFFIX = "@scale"
 
 SHIPPED_DIR = Path(__file__).resolve().parent.parent / "assets" / "weights"
 """Where the package's trained weights live."""
@@ -181,11 +193,17 @@ def descriptor_from_dict(d: Any, where: str = "descriptor") -> DescriptorConfig:
 
 
 def save_weights(
-    path: str | os.PathLike[str], net: nn.Module, metadata: WeightsMetadata, *, half: bool = False
+    path: str | os.PathLike[str],
+    net: nn.Module,
+    metadata: WeightsMetadata,
+    *,
+    half: bool = False,
+    int8: bool = False,
 ) -> Path:
     """Write ``net``'s weights and ``metadata`` to ``path`` atomically (temp file + ``os.replace``,
     so a crash never leaves a half-written file under the final name). ``half`` stores floating
-    tensors as float16. Returns the path. Raises :class:`WeightsError` when ``metadata`` does not
+    tensors as float16; ``int8`` also stores large matrices as int8 with per-row scales (module
+    docstring). Returns the path. Raises :class:`WeightsError` when ``metadata`` does not
     describe ``net`` or is not JSON-compatible."""
     path = Path(path)
     kind, channels, dims = _describe_network(net)
@@ -207,7 +225,12 @@ def save_weights(
     state = {}
     for name, t in net.state_dict().items():
         t = t.detach().cpu().contiguous()
-        state[name] = t.half() if half and t.is_floating_point() else t.clone()
+        if int8 and t.is_floating_point() and t.ndim == 2 and t.numel() >= INT8_MIN_ELEMENTS:
+            scale = t.abs().amax(dim=1).clamp(min=1e-12).float() / 127.0
+            state[name] = torch.round(t.float() / scale[:, None]).clamp(-127, 127).to(torch.int8)
+            state[name + SCALE_SUFFIX] = scale  # float32: the bound stays half a step
+            continue
+        state[name] = t.half() if (half or int8) and t.is_floating_point() else t.clone()
     payload = {
         "format": FORMAT_NAME,
         "format_version": FORMAT_VERSION,
@@ -290,7 +313,23 @@ def _metadata_from_dict(meta: dict[str, Any], where: str) -> WeightsMetadata:
     )
 
 
+def _dequantize(state: dict[str, torch.Tensor], where: str) -> dict[str, torch.Tensor]:
+    """Int8 matrices (``int8=True`` files) back to float32; other entries unchanged."""
+    out = {k: v for k, v in state.items() if not k.endswith(SCALE_SUFFIX)}
+    for key in (k for k in state if k.endswith(SCALE_SUFFIX)):
+        name, scale = key[: -len(SCALE_SUFFIX)], state[key]
+        q = out.get(name)
+        if q is None or q.dtype != torch.int8 or q.ndim != 2 or tuple(scale.shape) != (q.shape[0],):
+            raise WeightsError(f"{where}: int8 entry `{name}` does not match its scale `{key}`")
+        out[name] = q.float() * scale.float()[:, None]
+    stray = sorted(k for k, v in out.items() if v.dtype == torch.int8)
+    if stray:
+        raise WeightsError(f"{where}: int8 entries without a scale: {stray}")
+    return out
+
+
 def _load_state(net: nn.Module, state: dict[str, torch.Tensor], where: str) -> None:
+    state = _dequantize(state, where)
     expected = net.state_dict()
     missing = sorted(set(expected) - set(state))
     extra = sorted(set(state) - set(expected))
