@@ -84,23 +84,26 @@ def _env_json() -> str:
     return json.dumps({"env": ENV, "descriptor": {}, "pool_seeds": None}, sort_keys=True)
 
 
-def test_the_trainer_stores_terminal_labels_as_done_transitions(tmp_path):
+def _trained(tmp_path, **changes) -> Trainer:
+    """A one-round multi-step run with terminal labels, trained."""
     cfg = preset(
         "tiny",
         "multi-step-isolation",
         rounds=1,
-        scenes_per_round=2,
         episodes_per_scene=2,
-        sgd_steps=2,
-        probe_episodes=1,
-        gamma=0.98,
         place_labels="terminal",
         env=ENV,
+        **changes,
     )
     trainer = Trainer(cfg, tmp_path / "run", progress=False)
-    summary = trainer.train()
+    trainer.train()
+    return trainer
+
+
+def test_the_trainer_stores_terminal_labels_as_done_transitions(tmp_path):
+    trainer = _trained(tmp_path, scenes_per_round=2, sgd_steps=2, probe_episodes=1)
     m, n = trainer.replay, len(trainer.replay)
-    assert n == summary.metrics[0]["transitions_added"]
+    assert n == trainer.metrics[0]["transitions_added"]
     # Label transitions: the held descriptor as state image, no action image, a place vector, done.
     is_place = (m.x_vec[:n, STATE_DIM + 1] + m.x_vec[:n, STATE_DIM + 2]) > 0
     labels = is_place & m.done[:n] & (m.x_img[:n, 0] >= 0) & (m.x_img[:n, 1] == -1)
@@ -127,19 +130,7 @@ def test_terminal_labels_are_multi_step_only_and_the_laptop_preset_uses_them():
 def test_batched_q_with_distinct_images_once_equals_the_plain_forward_pass(tmp_path):
     import torch
 
-    cfg = preset(
-        "tiny",
-        "multi-step-isolation",
-        rounds=1,
-        scenes_per_round=1,
-        episodes_per_scene=2,
-        sgd_steps=1,
-        probe_episodes=0,
-        place_labels="terminal",
-        env=ENV,
-    )
-    trainer = Trainer(cfg, tmp_path / "run", progress=False)
-    trainer.train()
+    trainer = _trained(tmp_path, scenes_per_round=1, sgd_steps=1, probe_episodes=0)
     m, net = trainer.replay, trainer.net
     idx = np.random.default_rng(0).integers(len(m), size=64)
     assert (m.x_img[idx, 1] == -1).sum() > 1  # repeated zero action images: the case it shortcuts
