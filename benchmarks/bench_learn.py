@@ -1,4 +1,5 @@
-"""Learning benchmarks (issue 5): SGD steps per second per variant, Q inference per 1000
+"""Learning benchmarks (issues 5, 6): SGD steps per second per variant (two-step and multi-step
+networks), Q inference per 1000
 candidates, episodes per second with 1 and 2 rollout workers, replay memory per 10k transitions,
 and wall-clock per round of the `paper` and `fast` presets.
 
@@ -17,7 +18,7 @@ import time
 import numpy as np
 import torch
 
-from pydesc.learn.networks import TwoStepQNet
+from pydesc.learn.networks import MultiStepQNet, TwoStepQNet
 
 
 def _batch(n: int, seed: int = 0) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -44,6 +45,43 @@ def sgd_rate(optimizer: str, channels_last: bool, bf16: bool, threads: int, step
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
             q = net(x, v)
         loss = torch.mean((q.float() - y) ** 2)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+
+    for _ in range(3):
+        step()
+    t = time.perf_counter()
+    for _ in range(steps):
+        step()
+    return steps / (time.perf_counter() - t)
+
+
+def multi_step_sgd_rate(fused: bool, distinct_images: bool, steps: int) -> float:
+    """Adam steps/s of the two-branch multi-step network on a batch like the ``laptop`` replay's:
+    32 distinct state images, and action images that are zero for 30 of 32 transitions (places
+    and terminal labels carry no action image). ``distinct_images``: each branch sees each distinct
+    image once, as :meth:`pydesc.learn.sarsa.Trainer.q_batch` does."""
+    torch.manual_seed(0)
+    net = MultiStepQNet(12, 53, 51).to(memory_format=torch.channels_last)  # type: ignore[call-overload]
+    opt = torch.optim.Adam(net.parameters(), lr=1e-3, fused=fused or None)
+    g = torch.Generator().manual_seed(1)
+    store = torch.randint(0, 256, (34, 12, 60, 60), dtype=torch.uint8, generator=g)
+    store[33] = 0  # the zero image
+    state_slots = np.arange(32)
+    action_slots = np.full(32, 33)
+    action_slots[:2] = (32, 0)
+    vs, va, y = torch.zeros(32, 53), torch.zeros(32, 51), torch.rand(32, generator=g)
+
+    def features(branch: torch.nn.Module, slots: np.ndarray) -> torch.Tensor:
+        if not distinct_images:
+            return branch(store[torch.from_numpy(slots)])
+        uniq, inverse = np.unique(slots, return_inverse=True)
+        return branch(store[torch.from_numpy(uniq)])[torch.from_numpy(inverse)]
+
+    def step() -> None:
+        q = net.head(features(net.state_image, state_slots), vs, features(net.action_image, action_slots), va)
+        loss = torch.mean((q - y) ** 2)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
@@ -152,6 +190,17 @@ def main() -> None:
     ]:
         r = sgd_rate(opt, cl, bf, th, steps)
         print(f"| {name} | {th} | {r:.2f} | {r / base:.2f}x |")
+    print("\n## SGD steps per second, batch 32, multi-step network (two branches), a laptop-replay batch\n")
+    print("| variant | steps/s | vs baseline |\n|---|---|---|")
+    mb = multi_step_sgd_rate(False, False, steps)
+    print(f"| baseline: Adam, every image through its branch | {mb:.2f} | 1.00x |")
+    for name, fused, distinct in [
+        ("fused Adam", True, False),
+        ("each distinct image once", False, True),
+        ("fused Adam + each distinct image once (multi-step `laptop`)", True, True),
+    ]:
+        r = multi_step_sgd_rate(fused, distinct, steps)
+        print(f"| {name} | {r:.2f} | {r / mb:.2f}x |")
     print("\n## Q inference (image features), seconds per 1000 candidates\n")
     print("| variant | threads | s / 1000 | vs baseline |\n|---|---|---|---|")
     ib = inference_s_per_1000(False, False, 1)

@@ -1,0 +1,31 @@
+"""Smoke test of the learning micro-benchmarks (benchmarks/bench_learn.py): every variant runs and
+reports a rate; the timings themselves are for BENCHMARKS.md, not for tests."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parent.parent / "benchmarks" / "bench_learn.py"
+
+
+@pytest.fixture(scope="module")
+def bench():
+    spec = importlib.util.spec_from_file_location("bench_learn", BENCH)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize(("fused", "distinct"), [(False, False), (True, True)])
+def test_multi_step_sgd_variants_run(bench, fused, distinct):
+    assert bench.multi_step_sgd_rate(fused, distinct, steps=1) > 0
+
+
+def test_two_step_sgd_rate_runs(bench):
+    import torch
+
+    assert bench.sgd_rate("adam", True, False, torch.get_num_threads(), steps=1) > 0
