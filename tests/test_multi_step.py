@@ -19,6 +19,7 @@ from pydesc.envs.multi_step import (
     make_multi_step,
 )
 from pydesc.envs.two_step import PHASE_DONE, PHASE_GRASP, PHASE_PLACE
+from pydesc.learn.episodes import good_temporary_place
 from pydesc.sim.box import FINAL_HEIGHTS_M, BoxConfig, BoxPlaceChecker, box_parts, final_place_set
 from pydesc.sim.places import place_set
 
@@ -271,11 +272,13 @@ def test_a_mug_lying_on_its_side_is_regrasped_into_the_box():
     assert env.scene.up_tilt_deg()[0] > 70.0
     first = _lay_down_then_stand_up(env, obs)
     assert first is not None
-    env.step(first[0])
-    obs, _, terminated, _, _ = env.step(first[1])
+    _, _, _, _, grasp_info = env.step(first[0])
+    obs, _, terminated, _, info = env.step(first[1])
     assert not terminated and env.scene.up_tilt_deg()[0] < 5.0
+    # What the trainer counts as a temporary place (its learning curve's non-goal places).
+    assert good_temporary_place(info) and not good_temporary_place(grasp_info)
     second = _top_grasp_and_final_place(env, obs)
     assert second is not None
     env.step(second[0])
     _, reward, terminated, _, info = env.step(second[1])
-    assert reward == 1.0 and terminated and info["is_success"]
+    assert reward == 1.0 and terminated and info["is_success"] and not good_temporary_place(info)

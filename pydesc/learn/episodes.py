@@ -30,6 +30,7 @@ from pydesc.learn.policy import QScorer, inference_copy, single_thread
 
 __all__ = [
     "EpisodeRecord",
+    "good_temporary_place",
     "TerminalLabels",
     "UnitResult",
     "UnitSpec",
@@ -231,8 +232,7 @@ def _episode(env, obs, info, spec, rng, scorer, multi, images, key_of, alive) ->
                 rec.place_rewards = env.all_place_rewards()
             if spec.all_places and multi and not (terminated or truncated):
                 terminal = (key, obs, env.terminal_place_rewards())
-        if info.get("action_kind") == "place" and not terminated:
-            rec.temporary_places += 1
+        rec.temporary_places += good_temporary_place(info)
         if terminated or truncated:
             rec.success = bool(info.get("is_success", False))
             rec.discarded = bool(info.get("discarded", False))
@@ -251,6 +251,12 @@ def _terminal_labels(
         np.array(obs["action_vectors"][keep], np.float32),
         rewards[keep].astype(np.float32),
     )
+
+
+def good_temporary_place(info: dict[str, Any]) -> bool:
+    """Whether a step's ``info`` is a multi-step temporary place that worked (the object is back on
+    the table; never true in the two-step environments, whose places end the episode)."""
+    return info.get("action_kind") == "temporary place" and bool(info.get("place_success"))
 
 
 def _reason(info: dict[str, Any], truncated: bool) -> str:
