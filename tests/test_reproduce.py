@@ -108,6 +108,9 @@ def test_regrasp_curves_and_extensions_write_their_files(tmp_path):
     common = dict(preset_name="tiny", runs_dir=tmp_path / "runs", progress=False)
     doc = reproduce_regrasp(episodes=2, out_dir=tmp_path / "regrasp", **common)
     assert doc["learned"]["episodes"] == 2 and doc["paper"] == 0.84
+    by_used = doc["learned"]["by_temporary_places"]
+    assert sum(n for n, _ in by_used.values()) == 2 and all(0 <= s <= n for n, s in by_used.values())
+    assert "temporary places it used" in (tmp_path / "regrasp" / "regrasp.md").read_text()
     for name in ("regrasp.md", "regrasp.json", "regrasp_curve.png"):
         assert (tmp_path / "regrasp" / name).is_file(), name
     curves = reproduce_curves(runs=["bottle-isolation"], seeds=[0, 1], out_dir=tmp_path / "curves", **common)

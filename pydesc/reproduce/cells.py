@@ -15,7 +15,7 @@ import csv
 import json
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +40,8 @@ class Cell:
     mean_temporary_places: float
     seconds: float
     """Wall-clock of the evaluation that produced it (0 when only read back)."""
+    by_temporary_places: dict[str, list[int]] = field(default_factory=dict)
+    """Multi-step: temporary places used → ``[episodes, successes]`` (keys are strings: JSON)."""
 
     @classmethod
     def from_result_dict(cls, d: dict[str, Any], seconds: float = 0.0) -> Cell:
@@ -57,11 +59,21 @@ class Cell:
             int(s.get("no_grasp_found_scenes", 0)),
             sum(temporary) / len(temporary) if temporary else 0.0,
             seconds,
+            _by_temporary_places(records),
         )
 
     def text(self) -> str:
         """``0.84 [0.80, 0.88]``."""
         return f"{self.rate:.2f} [{self.interval[0]:.2f}, {self.interval[1]:.2f}]"
+
+
+def _by_temporary_places(records: list[dict[str, Any]]) -> dict[str, list[int]]:
+    out: dict[str, list[int]] = {}
+    for r in records:
+        row = out.setdefault(str(int(r.get("temporary_places", 0))), [0, 0])
+        row[0] += 1
+        row[1] += int(bool(r.get("success")))
+    return dict(sorted(out.items(), key=lambda kv: int(kv[0])))
 
 
 def _overrides_json(overrides: dict[str, Any]) -> Any:

@@ -88,6 +88,11 @@ def reproduce_regrasp(
         f"{c.interval[1]:.2f}] | {c.mean_temporary_places:.2f} | {paper} |"
         for label, c, paper in rows
     ]
+    used = ", ".join(f"{k} → {n_succ}/{n_ep}" for k, (n_ep, n_succ) in learned.by_temporary_places.items())
+    lines += [
+        "",
+        f"Trained policy by the number of temporary places it used (number → successes/episodes): {used}.",
+    ]
     (out / "regrasp.md").write_text("\n".join(lines) + "\n")
     return document
 
