@@ -119,7 +119,13 @@ def test_terminal_labels_are_multi_step_only_and_the_laptop_preset_uses_them():
         preset("tiny", "two-step-isolation", place_labels="terminal")
     laptop = preset("laptop", "multi-step-isolation")
     assert laptop.place_labels == "terminal" and laptop.hindsight_grasps == 0
-    assert (laptop.gamma, laptop.episodes_per_scene, laptop.replay_size) == (0.98, 10, 100_000)
+    assert (laptop.gamma, laptop.episodes_per_scene, laptop.replay_size, laptop.rounds) == (
+        0.98,
+        10,
+        100_000,
+        10,
+    )
+    assert laptop.env == {"category": "mug", "n_samples": 100}
     assert laptop.fused_adam and not preset("laptop", "two-step-isolation").fused_adam
     with pytest.raises(ConfigError, match="fused_adam"):
         preset("tiny", "two-step-isolation", optimizer="sgd", fused_adam=True)

@@ -18,8 +18,8 @@ Presets (:data:`PRESETS`):
   labels (``place_labels="all"``, 20 hindsight grasps per scene), 12 rounds of 50 scenes × 20
   episodes, 1000 Adam steps per round; ~35 min per two-step isolation run here (BENCHMARKS.md
   "Learning that works on this CPU"). Multi-step runs get terminal hindsight labels
-  (``place_labels="terminal"``), 500 episodes and 600 fused-Adam steps per round, 100k replay
-  and γ 0.98.
+  (``place_labels="terminal"``), 10 rounds of 500 episodes (100 samples per sensing) and 600
+  fused-Adam steps, 100k replay and γ 0.98.
 * ``demo`` — the README's ``pydesc demo`` (a few minutes).
 * ``tiny`` — a CI smoke budget.
 """
@@ -275,11 +275,15 @@ class TrainConfig:
 _MULTI_STEP_PAPER = {"rounds": 150, "gamma": 0.98, "replay_size": 50_000, "eps_min": 0.05}
 # Ours, the multi-step ``laptop`` preset (issue 6; BENCHMARKS.md "Regrasping on this CPU"): the
 # two-step laptop schedule with terminal hindsight labels (every final place and every failing
-# temporary place of each held grasp) and the paper's multi-step γ. An episode re-senses the
-# scene after each temporary place (~0.3 s each here), so a round is 500 episodes (50 scenes ×
-# 10), and the replay holds 100k transitions (~30 labelled places per held grasp). Its network
-# has two image branches, so an SGD step costs twice the two-step one: 600 steps, fused Adam.
+# temporary place of each held grasp) and the paper's multi-step γ. Every episode is a fresh scene
+# (re-sensed after each temporary place) and a greedy grasp scores every candidate through an
+# image branch (~1 s for the ~900 candidates of 200 samples), so: 100 samples per sensing in
+# training (evaluation keeps the paper's 200), 10 rounds of 500 episodes (50 scenes × 10), and a
+# replay of 100k transitions (~30 labelled places per held grasp). The network has two image
+# branches, so an SGD step costs twice the two-step one: 600 steps, fused Adam.
 _MULTI_STEP_LAPTOP = {
+    "env": {"n_samples": 100},
+    "rounds": 10,
     "place_labels": "terminal",
     "episodes_per_scene": 10,
     "replay_size": 100_000,
@@ -396,6 +400,6 @@ def preset(name: str, env_id: str = "two-step-isolation", **changes: Any) -> Tra
         values.pop("hindsight_grasps", None)
         if name == "laptop":
             values.update(_MULTI_STEP_LAPTOP)
-    values["env"] = {"category": category, **PRESETS[name].get("env", {})}
+    values["env"] = {"category": category, **values.get("env", {})}
     values.update(changes)
     return TrainConfig(**values)
