@@ -164,11 +164,28 @@ def round_seconds(preset_name: str, sgd_cap: int | None) -> dict[str, float]:
     }
 
 
+def multi_step_table(steps: int) -> None:
+    print("\n## SGD steps per second, batch 32, multi-step network (two branches), a laptop-replay batch\n")
+    print("| variant | steps/s | vs baseline |\n|---|---|---|")
+    mb = multi_step_sgd_rate(False, False, steps)
+    print(f"| baseline: Adam, every image through its branch | {mb:.2f} | 1.00x |")
+    for name, fused, distinct in [
+        ("fused Adam", True, False),
+        ("each distinct image once", False, True),
+        ("fused Adam + each distinct image once (multi-step `laptop`)", True, True),
+    ]:
+        r = multi_step_sgd_rate(fused, distinct, steps)
+        print(f"| {name} | {r:.2f} | {r / mb:.2f}x |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="fewer steps (CI smoke)")
     parser.add_argument(
         "--skip-rounds", action="store_true", help="leave out the per-round wall-clock (~5 min)"
+    )
+    parser.add_argument(
+        "--multi-step-only", action="store_true", help="only the multi-step SGD table (~1 min)"
     )
     args = parser.parse_args()
     steps = 5 if args.quick else 40
@@ -177,6 +194,9 @@ def main() -> None:
         f"machine: {platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}, "
         f"default threads {default_threads}"
     )
+    if args.multi_step_only:
+        multi_step_table(steps)
+        return
     print("\n## SGD steps per second, batch 32, two-step network (12×60×60 + 44)\n")
     print("| variant | threads | steps/s | vs baseline |\n|---|---|---|---|")
     base = sgd_rate("sgd", False, False, default_threads, steps)
@@ -190,17 +210,7 @@ def main() -> None:
     ]:
         r = sgd_rate(opt, cl, bf, th, steps)
         print(f"| {name} | {th} | {r:.2f} | {r / base:.2f}x |")
-    print("\n## SGD steps per second, batch 32, multi-step network (two branches), a laptop-replay batch\n")
-    print("| variant | steps/s | vs baseline |\n|---|---|---|")
-    mb = multi_step_sgd_rate(False, False, steps)
-    print(f"| baseline: Adam, every image through its branch | {mb:.2f} | 1.00x |")
-    for name, fused, distinct in [
-        ("fused Adam", True, False),
-        ("each distinct image once", False, True),
-        ("fused Adam + each distinct image once (multi-step `laptop`)", True, True),
-    ]:
-        r = multi_step_sgd_rate(fused, distinct, steps)
-        print(f"| {name} | {r:.2f} | {r / mb:.2f}x |")
+    multi_step_table(steps)
     print("\n## Q inference (image features), seconds per 1000 candidates\n")
     print("| variant | threads | s / 1000 | vs baseline |\n|---|---|---|---|")
     ib = inference_s_per_1000(False, False, 1)
