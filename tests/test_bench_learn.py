@@ -29,3 +29,13 @@ def test_two_step_sgd_rate_runs(bench):
     import torch
 
     assert bench.sgd_rate("adam", True, False, torch.get_num_threads(), steps=1) > 0
+
+
+def test_regrasp_feasibility_runs_on_one_small_scene(capsys):
+    spec = importlib.util.spec_from_file_location("feasibility", BENCH.parent / "regrasp_feasibility.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    module.main(["--scenes", "1", "--samples", "15"])
+    out = capsys.readouterr().out
+    assert "| 100 |" in out and "holding grasps have a good final place" in out
