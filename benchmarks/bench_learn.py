@@ -14,6 +14,7 @@ import os
 import platform
 import tempfile
 import time
+from collections.abc import Callable
 
 import numpy as np
 import torch
@@ -41,12 +42,21 @@ def sgd_rate(optimizer: str, channels_last: bool, bf16: bool, threads: int, step
         opt = torch.optim.SGD(net.parameters(), lr=2.5e-4, momentum=0.9, weight_decay=5e-4)
     x, v, y = _batch(32)
 
-    def step() -> None:
+    def loss() -> torch.Tensor:
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
             q = net(x, v)
-        loss = torch.mean((q.float() - y) ** 2)
+        return torch.mean((q.float() - y) ** 2)
+
+    return _steps_per_second(loss, opt, steps)
+
+
+def _steps_per_second(loss: Callable[[], torch.Tensor], opt: torch.optim.Optimizer, steps: int) -> float:
+    """SGD steps per second on ``loss`` after 3 warm-up steps."""
+
+    def step() -> None:
+        value = loss()
         opt.zero_grad(set_to_none=True)
-        loss.backward()
+        value.backward()
         opt.step()
 
     for _ in range(3):
@@ -79,19 +89,11 @@ def multi_step_sgd_rate(fused: bool, distinct_images: bool, steps: int) -> float
         uniq, inverse = np.unique(slots, return_inverse=True)
         return branch(store[torch.from_numpy(uniq)])[torch.from_numpy(inverse)]
 
-    def step() -> None:
+    def loss() -> torch.Tensor:
         q = net.head(features(net.state_image, state_slots), vs, features(net.action_image, action_slots), va)
-        loss = torch.mean((q - y) ** 2)
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
+        return torch.mean((q - y) ** 2)
 
-    for _ in range(3):
-        step()
-    t = time.perf_counter()
-    for _ in range(steps):
-        step()
-    return steps / (time.perf_counter() - t)
+    return _steps_per_second(loss, opt, steps)
 
 
 def inference_s_per_1000(channels_last: bool, bf16: bool, threads: int) -> float:
