@@ -16,10 +16,10 @@ from pydesc.envs.multi_step import (
     N_TEMPORARY,
     STATE_DIM,
     MultiStepEnv,
+    good_temporary_place,
     make_multi_step,
 )
 from pydesc.envs.two_step import PHASE_DONE, PHASE_GRASP, PHASE_PLACE
-from pydesc.learn.episodes import good_temporary_place
 from pydesc.sim.box import FINAL_HEIGHTS_M, BoxConfig, BoxPlaceChecker, box_parts, final_place_set
 from pydesc.sim.places import place_set
 

@@ -97,6 +97,7 @@ __all__ = [
     "STATE_DIM",
     "MultiStepConfig",
     "MultiStepEnv",
+    "good_temporary_place",
     "make_multi_step",
 ]
 
@@ -167,6 +168,12 @@ class MultiStepConfig:
             if not pool:
                 raise ValueError("invalid argument `pool`: the custom pool is empty")
             object.__setattr__(self, "pool", pool)
+
+
+def good_temporary_place(info: dict[str, Any]) -> bool:
+    """Whether a step's ``info`` is a temporary place that worked (the object is back on the
+    table; never true in the two-step environments, whose places end the episode)."""
+    return info.get("action_kind") == "temporary place" and bool(info.get("place_success"))
 
 
 def make_multi_step(env_id: str = "multi-step-isolation", **overrides: Any) -> MultiStepEnv:

@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from pydesc.envs.multi_step import good_temporary_place
 from pydesc.envs.stats import wilson_interval
 from pydesc.evaluation.failures import FAILURE_CATEGORIES
 
@@ -98,9 +99,7 @@ class EpisodeRecord:
             place_reasons=tuple(str(s["place_reason"]) for s in places),
             tilt_deg=None if last.get("tilt_deg") is None else float(last["tilt_deg"]),
             gap_m=None if last.get("gap_m") is None else float(last["gap_m"]),
-            temporary_places=sum(
-                1 for s in steps if s.get("action_kind") == "temporary place" and s.get("place_success")
-            ),
+            temporary_places=sum(good_temporary_place(s) for s in steps),
             seconds=float(seconds),
         )
 

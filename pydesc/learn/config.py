@@ -292,6 +292,9 @@ _MULTI_STEP_LAPTOP = {
     "fused_adam": True,
 }
 
+_MULTI_STEP: dict[str, dict[str, Any]] = {"paper": _MULTI_STEP_PAPER, "laptop": _MULTI_STEP_LAPTOP}
+"""A preset's values for the multi-step environment, over its two-step ones."""
+
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
     # NOT WORKING YET (BENCHMARKS.md "Learning": 0.00 on test bottles after all 10 rounds; it
@@ -390,16 +393,13 @@ def preset(name: str, env_id: str = "two-step-isolation", **changes: Any) -> Tra
         raise ConfigError(f"unknown preset {name!r}; expected one of {list(PRESETS)}")
     values: dict[str, Any] = {"env_id": env_id}
     category = "mug" if env_id.startswith("multi-step") else "bottle"
-    if env_id.startswith("multi-step") and name == "paper":
-        values.update(_MULTI_STEP_PAPER)
     values.update(PRESETS[name])
     if env_id.startswith("multi-step"):
         # The two-step hindsight labels do not apply (a multi-step place moves the object);
         # the laptop preset labels the places that end the episode instead.
         values.pop("place_labels", None)
         values.pop("hindsight_grasps", None)
-        if name == "laptop":
-            values.update(_MULTI_STEP_LAPTOP)
+        values.update(_MULTI_STEP.get(name, {}))
     values["env"] = {"category": category, **values.get("env", {})}
     values.update(changes)
     return TrainConfig(**values)

@@ -24,13 +24,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pydesc.envs import make
+from pydesc.envs.multi_step import good_temporary_place
 from pydesc.envs.two_step import PHASE_GRASP
 from pydesc.learn.networks import MultiStepQNet, TwoStepQNet
 from pydesc.learn.policy import QScorer, inference_copy, single_thread
 
 __all__ = [
     "EpisodeRecord",
-    "good_temporary_place",
     "TerminalLabels",
     "UnitResult",
     "UnitSpec",
@@ -251,12 +251,6 @@ def _terminal_labels(
         np.array(obs["action_vectors"][keep], np.float32),
         rewards[keep].astype(np.float32),
     )
-
-
-def good_temporary_place(info: dict[str, Any]) -> bool:
-    """Whether a step's ``info`` is a multi-step temporary place that worked (the object is back on
-    the table; never true in the two-step environments, whose places end the episode)."""
-    return info.get("action_kind") == "temporary place" and bool(info.get("place_success"))
 
 
 def _reason(info: dict[str, Any], truncated: bool) -> str:

@@ -60,6 +60,19 @@ __all__ = ["CheckpointError", "RunError", "Trainer", "TrainSummary", "build_netw
 LABEL_CHUNK = 1024
 
 
+def _branches(net: TwoStepQNet | MultiStepQNet) -> list[torch.nn.Module]:
+    """The image branches, in the order of a replay transition's image slots."""
+    return [net.state_image, net.action_image] if isinstance(net, MultiStepQNet) else [net.image]
+
+
+def _head(net: TwoStepQNet | MultiStepQNet, feats: list[torch.Tensor], vec: torch.Tensor) -> torch.Tensor:
+    """Q from each branch's features and the transition vector (multi-step: state ⊕ action)."""
+    if isinstance(net, MultiStepQNet):
+        sd = net.state_dim
+        return net.head(feats[0], vec[:, :sd], feats[1], vec[:, sd:])
+    return net.head(feats[0], vec)
+
+
 def unit_seed(seed: int, round_index: int, unit: int, stream: int = 0) -> int:
     """Seed of unit ``unit`` of round ``round_index`` (stream 0 training, 1 probe)."""
     return int(np.random.SeedSequence([seed, stream, round_index, unit]).generate_state(1, np.uint64)[0] >> 1)
@@ -454,20 +467,12 @@ class Trainer:
         """Q of inputs given by image slots ``(N, n_images)`` and vectors, features per unique slot
         (a channels-last copy of the network: the same function, faster on this CPU)."""
         net = inference_copy(self.net)
-        branches = [net.state_image, net.action_image] if isinstance(net, MultiStepQNet) else [net.image]
         feats = []
-        for b, branch in enumerate(branches):
+        for b, branch in enumerate(_branches(net)):
             f, inverse = self._slot_features(branch, slots[:, b])
             feats.append(f[torch.from_numpy(inverse)])
-        v = torch.from_numpy(vecs)
         with torch.no_grad():
-            if self.multi:
-                assert isinstance(net, MultiStepQNet)
-                sd = net.state_dim
-                q = net.head(feats[0], v[:, :sd], feats[1], v[:, sd:])
-            else:
-                assert isinstance(net, TwoStepQNet)
-                q = net.head(feats[0], v)
+            q = _head(net, feats, torch.from_numpy(vecs))
         return q.double().numpy()
 
     def label(self) -> np.ndarray:
@@ -503,21 +508,14 @@ class Trainer:
         the action image of every place and the state image of every first grasp — and its
         features are indexed back: the same function and gradients (the branches have no batch
         statistics) for ~half the image passes of a multi-step batch."""
-        m, net, dev = self.replay, self.net, self.device
+        m, dev = self.replay, self.device
         assert isinstance(m, ReplayMemory)
-        vec = torch.from_numpy(m.x_vec[idx]).to(dev)
-
-        def features(branch: torch.nn.Module, slots: np.ndarray) -> torch.Tensor:
-            uniq, inverse = np.unique(slots, return_inverse=True)
+        feats = []
+        for b, branch in enumerate(_branches(self.net)):
+            uniq, inverse = np.unique(m.x_img[idx, b], return_inverse=True)
             f = branch(torch.from_numpy(m.images.gather(uniq)).to(dev))
-            return f[torch.from_numpy(inverse.reshape(-1)).to(dev)]
-
-        if isinstance(net, MultiStepQNet):
-            sd = net.state_dim
-            fs, fa = features(net.state_image, m.x_img[idx, 0]), features(net.action_image, m.x_img[idx, 1])
-            return net.head(fs, vec[:, :sd], fa, vec[:, sd:])
-        assert isinstance(net, TwoStepQNet)
-        return net.head(features(net.image, m.x_img[idx, 0]), vec)
+            feats.append(f[torch.from_numpy(inverse.reshape(-1)).to(dev)])
+        return _head(self.net, feats, torch.from_numpy(m.x_vec[idx]).to(dev))
 
     # ------------------------------------------------------------------ files
     def _checkpoint(self) -> None:
