@@ -8,9 +8,11 @@ folder is always safe.
 from __future__ import annotations
 
 import os
+import uuid
 from pathlib import Path
+from typing import Any
 
-__all__ = ["cache_dir"]
+__all__ = ["atomic_savez", "cache_dir"]
 
 
 def cache_dir(*parts: str) -> Path:
@@ -19,4 +21,22 @@ def cache_dir(*parts: str) -> Path:
     base = Path(root) if root else Path.home() / ".cache" / "pydesc"
     path = base.joinpath(*parts)
     path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def atomic_savez(path: str | Path, **arrays: Any) -> Path:
+    """``numpy.savez`` to ``path`` atomically: written to a temporary file unique to this process
+    and call, then renamed over ``path``. A crash never leaves a half-written entry, and rollout
+    workers that build the same entry at once (a fresh cache) each rename a complete file instead
+    of racing on one temporary name."""
+    import numpy as np
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f"{path.name}.{os.getpid()}-{uuid.uuid4().hex[:8]}.tmp.npz")
+    try:
+        np.savez(tmp, **arrays)
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
     return path

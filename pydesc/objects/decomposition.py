@@ -126,10 +126,11 @@ def _read_parts(path: Path) -> tuple[NDArray[np.float64], ...] | None:
 
 
 def _write_parts(path: Path, parts: tuple[NDArray[np.float64], ...]) -> None:
-    tmp = path.with_name(path.name + ".tmp.npz")
+    from pydesc.cache import atomic_savez
+
     sizes = np.array([len(p) for p in parts], dtype=np.int64)
-    np.savez(tmp, part_sizes=sizes, part_vertices=np.concatenate(parts, axis=0))
-    tmp.replace(path)  # atomic: a crash or a parallel import never leaves a half-written entry
+    # atomic, per-process temporary name: a crash or a parallel build never leaves a half-written entry
+    atomic_savez(path, part_sizes=sizes, part_vertices=np.concatenate(parts, axis=0))
 
 
 def decompose_convex(

@@ -193,12 +193,13 @@ class ObjectModel:
 
     def save(self, path: str | Path) -> Path:
         """Writes the model to ``path`` (``.npz``); :meth:`load` reads it back bit-identically."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
+        from pydesc.cache import atomic_savez
+
         sizes = np.array([len(p) for p in self.convex_parts], dtype=np.int64)
-        tmp = path.with_name(path.name + ".tmp.npz")
-        np.savez(
-            tmp,
+        # Atomic, with a per-process temporary name: a crash never leaves a half-written cache
+        # entry, and workers generating the same object at once do not collide.
+        return atomic_savez(
+            path,
             object_id=np.array(self.object_id),
             category=np.array(self.category),
             source=np.array(self.source),
@@ -211,8 +212,6 @@ class ObjectModel:
             center_of_mass=self.center_of_mass,
             inertia_per_kg=self.inertia_per_kg,
         )
-        tmp.replace(path)  # atomic: a crash never leaves a half-written cache entry
-        return path
 
     @classmethod
     def load(cls, path: str | Path) -> ObjectModel:
