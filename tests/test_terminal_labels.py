@@ -153,3 +153,107 @@ def test_batched_q_with_distinct_images_once_equals_the_plain_forward_pass(tmp_p
         q.sum().backward(retain_graph=True)
         grads.append(torch.cat([p.grad.flatten() for p in net.parameters()]))
     assert torch.allclose(grads[0], grads[1], rtol=1e-4, atol=1e-5)
+
+
+def _greedy_trainer(tmp_path) -> Trainer:
+    return _trained(
+        tmp_path, scenes_per_round=3, sgd_steps=2, probe_episodes=0, grasp_targets="greedy-observed"
+    )
+
+
+def test_place_groups_link_each_held_grasp_to_its_places(tmp_path):
+    from pydesc.learn.replay import NO_GROUP, ReplayMemory
+
+    trainer = _greedy_trainer(tmp_path)
+    m, n = trainer.replay, len(trainer.replay)
+    grasps = np.nonzero(m.nx_group[:n] != NO_GROUP)[0]
+    assert len(grasps) > 0 and len(set(m.nx_group[grasps])) == len(grasps)  # one group per grasp
+    assert m.groups_made == len(grasps)
+    for i in grasps:
+        assert m.x_vec[i, STATE_DIM] == 1.0 and not m.done[i]  # a grasp, followed by a place
+        members = np.nonzero(m.group[:n] == m.nx_group[i])[0]
+        assert len(members) > 16  # the place taken + every final place + failing temporary ones
+        assert (m.x_img[members, 0] == m.x_img[i, 1]).all()  # held: the grasp's descriptor
+        assert (m.x_img[members, 1] == -1).all()
+        assert ((m.x_vec[members, STATE_DIM + 1] + m.x_vec[members, STATE_DIM + 2]) == 1).all()
+        # The place taken next is one of them, and the only one that may not end the episode.
+        taken = [j for j in members if np.array_equal(m.x_vec[j], m.nx_vec[i])]
+        assert len(taken) == 1 and m.done[members].sum() >= len(members) - 1
+    # Transitions outside any group: grasps without a place after them, first grasps' states.
+    assert (m.group[:n] == NO_GROUP).sum() + sum((m.group[:n] == g).sum() for g in m.nx_group[grasps]) == n
+    again = ReplayMemory.from_state(m.state())  # checkpoints keep the groups
+    assert np.array_equal(again.group, m.group) and np.array_equal(again.nx_group, m.nx_group)
+    assert again.groups_made == m.groups_made
+    old = {k: v for k, v in m.state().items() if k not in ("group", "nx_group", "groups_made")}
+    assert (ReplayMemory.from_state(old).nx_group == NO_GROUP).all()  # older checkpoints: none
+
+
+def test_greedy_observed_targets_are_the_best_ranked_known_place_of_the_held_grasp(tmp_path):
+    import torch
+
+    from pydesc.learn.replay import NO_GROUP
+
+    trainer = _greedy_trainer(tmp_path)
+    m, n, net, gamma = trainer.replay, len(trainer.replay), trainer.net, trainer.config.gamma
+    targets = trainer.label()
+    sarsa = trainer.config.replace(grasp_targets="sarsa")
+    trainer.config = sarsa
+    plain_targets = trainer.label()
+    # Every transition outside a grasp-with-group keeps its Sarsa target.
+    grasps = m.nx_group[:n] != NO_GROUP
+    assert np.allclose(targets[~grasps], plain_targets[~grasps], atol=1e-6)
+    net.eval()
+
+    def q(rows: np.ndarray) -> np.ndarray:
+        vec = torch.from_numpy(m.x_vec[rows])
+        si = torch.from_numpy(m.images.gather(m.x_img[rows, 0]))
+        ai = torch.from_numpy(m.images.gather(m.x_img[rows, 1]))
+        with torch.no_grad():
+            return net(si, vec[:, :STATE_DIM], ai, vec[:, STATE_DIM:]).double().numpy()
+
+    changed = 0
+    for i in np.nonzero(grasps)[0]:
+        members = np.nonzero(m.group[:n] == m.nx_group[i])[0]
+        qs = q(members)
+        best = members[int(np.argmax(qs))]
+        value = m.reward[best] if m.done[best] else qs.max()
+        assert targets[i] == pytest.approx(m.reward[i] + gamma * value, abs=1e-5)
+        changed += not np.isclose(targets[i], plain_targets[i], atol=1e-6)
+    assert changed > 0  # the greedy place is not always the one the ε-random episode took
+
+
+def test_positive_fraction_fills_that_share_of_each_batch_with_positive_targets(tmp_path):
+    trainer = _trained(tmp_path, scenes_per_round=1, sgd_steps=1, probe_episodes=0)
+    trainer.config = trainer.config.replace(positive_fraction=0.25, sgd_steps=5)
+    positives = np.array([3, 7, 11])
+    batches: list[np.ndarray] = []
+
+    def loss_of(idx: np.ndarray):
+        batches.append(idx.copy())
+        return trainer.q_batch(idx).mean()
+
+    trainer._sgd_loop(len(trainer.replay), loss_of, np.random.default_rng(0), positives)
+    k = round(0.25 * trainer.config.batch_size)
+    assert len(batches) == 5 and k == 8
+    for idx in batches:
+        assert set(idx[:k]) <= set(positives) and len(idx) == trainer.config.batch_size
+    uniform: list[np.ndarray] = []
+    trainer._sgd_loop(
+        len(trainer.replay),
+        lambda idx: uniform.append(idx) or trainer.q_batch(idx).mean(),
+        np.random.default_rng(0),
+        None,
+    )
+    assert not all(set(idx[:k]) <= set(positives) for idx in uniform)
+
+
+def test_greedy_targets_and_positive_batches_reject_configs_they_do_not_fit():
+    with pytest.raises(ConfigError, match="greedy-observed.*terminal"):
+        preset("tiny", "multi-step-isolation", grasp_targets="greedy-observed")
+    with pytest.raises(ConfigError, match="grasp_targets"):
+        preset("tiny", "multi-step-isolation", grasp_targets="max")
+    for bad in (1.0, -0.1, True, "0.5", float("nan")):
+        with pytest.raises(ConfigError, match="positive_fraction"):
+            preset("tiny", "multi-step-isolation", positive_fraction=bad)
+    with pytest.raises(ConfigError, match="positive_fraction.*all"):
+        preset("laptop", "two-step-isolation", positive_fraction=0.25)

@@ -38,6 +38,7 @@ ENV_IDS = ("two-step-isolation", "two-step-clutter", "multi-step-isolation")
 OPTIMIZERS = ("sgd", "adam")
 BACKENDS = ("local", "ray")
 PLACE_LABELS = ("taken", "all", "terminal")
+GRASP_TARGETS = ("sarsa", "greedy-observed")
 EXPORTS = ("last", "best-probe")
 
 # Environment config fields a run may set (all JSON values); others keep the env's defaults.
@@ -76,6 +77,17 @@ class TrainConfig:
     hindsight_grasps: int = 0
     """With ``place_labels="all"``: per scene and round, also label this many random candidates
     that no episode chose (more grasp records per scene build; 0 = only the episodes' grasps)."""
+    grasp_targets: str = "sarsa"
+    """``sarsa`` (paper): a grasp transition's target is ``r + γ·Q(x′)`` of the place actually
+    taken next. ``greedy-observed`` (ours, needs ``place_labels="terminal"``): ``r + γ·`` the value
+    of the place that the pre-round network ranks first among the places known at the held state
+    (the one taken and those labelled in hindsight) — its observed reward when it ends the episode,
+    its Q when it is a temporary place that worked. The two-step ``all`` labels' grasp target,
+    carried over: an ε-random place after a good grasp no longer teaches that the grasp is bad."""
+    positive_fraction: float = 0.0
+    """Ours: the share of each SGD batch drawn from the transitions whose target is ≥ 0.5 (the
+    rest uniformly from all); 0 = uniform batches (paper). For rare successes: the multi-step
+    laptop runs' targets were ~99.8 % zeros, and the network fitted them all with Q ≈ 0."""
     rounds: int = 70
     scenes_per_round: int = 50
     episodes_per_scene: int = 20
@@ -161,6 +173,28 @@ class TrainConfig:
             )
         if self.hindsight_grasps and self.place_labels != "all":
             raise ConfigError("invalid config `hindsight_grasps`: needs place_labels = 'all'")
+        if self.grasp_targets not in GRASP_TARGETS:
+            raise ConfigError(
+                f"invalid config `grasp_targets`: {self.grasp_targets!r}; want one of {GRASP_TARGETS}"
+            )
+        if self.grasp_targets == "greedy-observed" and self.place_labels != "terminal":
+            raise ConfigError(
+                "invalid config `grasp_targets`: 'greedy-observed' needs place_labels = 'terminal'"
+            )
+        if (
+            isinstance(self.positive_fraction, bool)
+            or not isinstance(self.positive_fraction, int | float)
+            or not 0.0 <= self.positive_fraction < 1.0
+        ):
+            raise ConfigError(
+                "invalid config `positive_fraction`: expected a number in [0, 1), "
+                f"got {self.positive_fraction!r}"
+            )
+        if self.positive_fraction and self.place_labels == "all":
+            raise ConfigError(
+                "invalid config `positive_fraction`: not implemented for place_labels = 'all' "
+                "(its records carry 43 targets each)"
+            )
         if self.descriptor_volume not in ("standard", "large"):
             raise ConfigError(
                 f"invalid config `descriptor_volume`: {self.descriptor_volume!r}; want standard or large"

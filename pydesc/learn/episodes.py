@@ -89,6 +89,9 @@ class TerminalLabels:
 
     held_key: int
     """Image key of the held grasp's descriptor (the state image of the place phase)."""
+    place_step: int
+    """Index in the episode of the place actually taken from this state (its grasp is the step
+    before)."""
     state_vector: NDArray[np.float32]
     action_vectors: NDArray[np.float32]
     """``(K, 51)``: the labelled place actions."""
@@ -222,7 +225,7 @@ def _episode(env, obs, info, spec, rng, scorer, multi, images, key_of, alive) ->
             rec.image_keys.append((key if grasp_phase else held_key,))
             rec.vectors.append(vec)
         if terminal is not None:  # the place of this step is a transition already: not a label
-            rec.terminal_places.append(_terminal_labels(*terminal, taken=a))
+            rec.terminal_places.append(_terminal_labels(*terminal, taken=a, step=len(rec.vectors) - 1))
             terminal = None
         obs, reward, terminated, truncated, info = env.step(a)
         rec.rewards.append(float(reward))
@@ -241,12 +244,13 @@ def _episode(env, obs, info, spec, rng, scorer, multi, images, key_of, alive) ->
 
 
 def _terminal_labels(
-    held_key: int, obs: dict[str, Any], rewards: NDArray[np.float32], taken: int
+    held_key: int, obs: dict[str, Any], rewards: NDArray[np.float32], taken: int, step: int
 ) -> TerminalLabels:
     keep = np.isfinite(rewards)
     keep[taken] = False
     return TerminalLabels(
         held_key,
+        step,
         np.array(obs["state_vector"], np.float32),
         np.array(obs["action_vectors"][keep], np.float32),
         rewards[keep].astype(np.float32),

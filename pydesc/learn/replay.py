@@ -8,6 +8,12 @@ a float vector. Images are uint8 ``(C, 60, 60)`` descriptors stored **once** in 
 transitions share one descriptor, and a scene's episodes that pick the same grasp share it too.
 The memory keeps exactly the newest ``capacity`` transitions; an image is freed when the last
 transition that references it is evicted.
+
+**Place groups** (multi-step, ``TrainConfig.grasp_targets = "greedy-observed"``): the place
+transitions of one held grasp — the place taken and the places labelled in hindsight — share a
+group id (:attr:`ReplayMemory.group`), and the grasp transition that led there names it as its
+next state's group (:attr:`ReplayMemory.nx_group`); −1 = none. A grasp transition is older than its
+group's places, so FIFO eviction never leaves it with a partial group.
 """
 
 from __future__ import annotations
@@ -21,6 +27,8 @@ __all__ = ["AllPlacesMemory", "ImageStore", "ReplayMemory"]
 
 ZERO_IMAGE = -1
 """Slot value meaning "the all-zero image" (nothing held, or a place action's image)."""
+NO_GROUP = -1
+"""Place-group value of a transition that is in no group (or whose next state is in none)."""
 
 
 class ImageStore:
@@ -112,17 +120,34 @@ class ReplayMemory:
         self.done = np.ones(capacity, bool)
         self.nx_img = np.full((capacity, n_images), ZERO_IMAGE, np.int64)
         self.nx_vec = np.zeros((capacity, vector_dim), np.float32)
+        self.group = np.full(capacity, NO_GROUP, np.int64)
+        self.nx_group = np.full(capacity, NO_GROUP, np.int64)
         self.size = 0
         self.cursor = 0
         self.total_added = 0
+        self.groups_made = 0
 
     def __len__(self) -> int:
         return self.size
 
     @property
     def nbytes(self) -> int:
-        arrays = (self.x_img, self.x_vec, self.reward, self.done, self.nx_img, self.nx_vec)
+        arrays = (
+            self.x_img,
+            self.x_vec,
+            self.reward,
+            self.done,
+            self.nx_img,
+            self.nx_vec,
+            self.group,
+            self.nx_group,
+        )
         return self.images.nbytes + sum(a.nbytes for a in arrays)
+
+    def new_group(self) -> int:
+        """A fresh place-group id (unique over the memory's life, checkpoints included)."""
+        self.groups_made += 1
+        return self.groups_made - 1
 
     def add(
         self,
@@ -132,8 +157,11 @@ class ReplayMemory:
         done: bool,
         nx_img: NDArray[np.int64] | None,
         nx_vec: NDArray[np.float32] | None,
+        group: int = NO_GROUP,
+        nx_group: int = NO_GROUP,
     ) -> None:
-        """Append one transition (image slots already in :attr:`images`), evicting the oldest."""
+        """Append one transition (image slots already in :attr:`images`), evicting the oldest;
+        ``group`` / ``nx_group``: its place group and its next state's (see the module doc)."""
         i = self.cursor
         if self.size == self.capacity:  # evict
             self.images.decref(self.x_img[i])
@@ -144,6 +172,8 @@ class ReplayMemory:
         self.done[i] = done
         self.nx_img[i] = ZERO_IMAGE if nx_img is None else nx_img
         self.nx_vec[i] = 0.0 if nx_vec is None else nx_vec
+        self.group[i] = group
+        self.nx_group[i] = nx_group
         self.images.incref(self.x_img[i])
         self.images.incref(self.nx_img[i])
         self.cursor = (i + 1) % self.capacity
@@ -162,6 +192,9 @@ class ReplayMemory:
             "meta": np.array(
                 [self.capacity, self.n_images, self.vector_dim, self.size, self.cursor, self.total_added]
             ),
+            "groups_made": np.array(self.groups_made),
+            "group": self.group,
+            "nx_group": self.nx_group,
             "x_img": self.x_img,
             "x_vec": self.x_vec,
             "reward": self.reward,
@@ -179,6 +212,10 @@ class ReplayMemory:
         mem.images = images
         for name in ("x_img", "x_vec", "reward", "done", "nx_img", "nx_vec"):
             setattr(mem, name, np.array(state[name], copy=True))
+        if "group" in state:  # checkpoints from before place groups have none
+            mem.group = np.array(state["group"], np.int64, copy=True)
+            mem.nx_group = np.array(state["nx_group"], np.int64, copy=True)
+            mem.groups_made = int(state["groups_made"])
         mem.size, mem.cursor, mem.total_added = size, cursor, total
         return mem
 

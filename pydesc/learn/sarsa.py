@@ -44,7 +44,7 @@ from pydesc.learn.config import ConfigError, TrainConfig
 from pydesc.learn.episodes import UnitResult, UnitSpec
 from pydesc.learn.networks import MultiStepQNet, TwoStepQNet
 from pydesc.learn.policy import image_features, inference_copy
-from pydesc.learn.replay import AllPlacesMemory, ReplayMemory
+from pydesc.learn.replay import NO_GROUP, AllPlacesMemory, ReplayMemory
 from pydesc.learn.rollouts import make_rollouts
 from pydesc.learn.runs import (
     CHECKPOINT_NAME,
@@ -342,19 +342,32 @@ class Trainer:
             for ep in res.episodes:
                 if ep.discarded:
                     continue
+                # place_labels = "terminal": each held grasp's places (taken + labelled) form a
+                # group, named by the grasp transition as its next state's (greedy-observed targets).
+                group_of = {labels.place_step: self.replay.new_group() for labels in ep.terminal_places}
                 n = len(ep.rewards)
                 for t in range(n):
                     x_img = np.array([slot(k) for k in ep.image_keys[t]], np.int64)
                     last = t == n - 1
                     nx_img = None if last else np.array([slot(k) for k in ep.image_keys[t + 1]], np.int64)
                     nx_vec = None if last else ep.vectors[t + 1]
-                    self.replay.add(x_img, ep.vectors[t], ep.rewards[t], last, nx_img, nx_vec)
+                    self.replay.add(
+                        x_img,
+                        ep.vectors[t],
+                        ep.rewards[t],
+                        last,
+                        nx_img,
+                        nx_vec,
+                        group=group_of.get(t, NO_GROUP),
+                        nx_group=group_of.get(t + 1, NO_GROUP),
+                    )
                     added += 1
-                for labels in ep.terminal_places:  # place_labels = "terminal": done transitions
+                for labels in ep.terminal_places:  # done transitions
                     x_img = np.array([slot(labels.held_key), -1], np.int64)
                     for vec, reward in zip(labels.action_vectors, labels.rewards, strict=True):
                         x_vec = np.concatenate([labels.state_vector, vec])
-                        self.replay.add(x_img, x_vec, float(reward), True, None, None)
+                        group = group_of[labels.place_step]
+                        self.replay.add(x_img, x_vec, float(reward), True, None, None, group=group)
                         added += 1
         return added
 
@@ -435,17 +448,25 @@ class Trainer:
 
         return self._sgd_loop(len(m), loss_of, rng)
 
-    def _sgd_loop(self, n: int, loss_of, rng: np.random.Generator) -> np.ndarray:
+    def _sgd_loop(
+        self, n: int, loss_of, rng: np.random.Generator, positives: np.ndarray | None = None
+    ) -> np.ndarray:
         """The round's SGD: ``sgd_steps`` steps on batches of ``batch_size`` indices into ``[0, n)``,
-        the learning rate reset and halved every ``lr_halving_steps``; returns each step's loss."""
+        the learning rate reset and halved every ``lr_halving_steps``; returns each step's loss.
+        With ``positives`` (``positive_fraction`` > 0) that share of each batch is drawn from them."""
         c, net = self.config, self.net
         net.train()
         losses = np.zeros(c.sgd_steps)
+        k = 0 if positives is None or not len(positives) else round(c.positive_fraction * c.batch_size)
         for step in range(c.sgd_steps):
             lr = c.lr * 0.5 ** (step // c.lr_halving_steps)
             for group in self.optimizer.param_groups:
                 group["lr"] = lr
-            loss = loss_of(rng.integers(n, size=c.batch_size))
+            idx = rng.integers(n, size=c.batch_size)
+            if k:
+                assert positives is not None
+                idx[:k] = positives[rng.integers(len(positives), size=k)]
+            loss = loss_of(idx)
             self.optimizer.zero_grad(set_to_none=True)
             loss.backward()
             self.optimizer.step()
@@ -487,7 +508,32 @@ class Trainer:
         if len(live):
             self.net.eval()
             y[live] += gamma * self._q_of(m.nx_img[live], m.nx_vec[live])
+        if self.config.grasp_targets == "greedy-observed":
+            self._relabel_greedy_observed(y)
         return y.astype(np.float32)
+
+    def _relabel_greedy_observed(self, y: np.ndarray) -> None:
+        """``grasp_targets="greedy-observed"``: each grasp transition whose next state has a place
+        group gets ``r + γ·v``, ``v`` the value of the group's place with the highest pre-round Q
+        (its reward if it ends the episode, else that Q). In place, on the Sarsa targets ``y``."""
+        m, n = self.replay, len(y)
+        assert isinstance(m, ReplayMemory)
+        members = np.nonzero(m.group[:n] != NO_GROUP)[0]
+        grasps = np.nonzero(m.nx_group[:n] != NO_GROUP)[0]
+        if not len(members) or not len(grasps):
+            return
+        self.net.eval()
+        q = self._q_of(m.x_img[members], m.x_vec[members])
+        value = np.where(m.done[members], m.reward[members].astype(np.float64), q)
+        groups = m.group[members]
+        order = np.lexsort((q, groups))  # by group, then Q ascending: each group's last is its best
+        sorted_groups = groups[order]
+        best = np.r_[sorted_groups[1:] != sorted_groups[:-1], True]
+        best_groups, best_values = sorted_groups[best], value[order][best]
+        pos = np.minimum(np.searchsorted(best_groups, m.nx_group[grasps]), len(best_groups) - 1)
+        found = best_groups[pos] == m.nx_group[grasps]  # always, by FIFO order (replay module doc)
+        g = grasps[found]
+        y[g] = m.reward[g] + self.config.gamma * best_values[pos[found]]
 
     def sgd(self, labels: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """``sgd_steps`` minibatch steps on the squared error; returns the loss of each step."""
@@ -500,7 +546,8 @@ class Trainer:
         def loss_of(idx: np.ndarray) -> torch.Tensor:
             return torch.mean((self.q_batch(idx) - y_all[idx].to(dev)) ** 2)
 
-        return self._sgd_loop(len(m), loss_of, rng)
+        positives = np.nonzero(labels >= 0.5)[0] if self.config.positive_fraction else None
+        return self._sgd_loop(len(m), loss_of, rng, positives)
 
     def q_batch(self, idx: np.ndarray) -> torch.Tensor:
         """Q of replay transitions ``idx`` with the training network (differentiable). Each image
