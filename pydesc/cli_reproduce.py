@@ -34,6 +34,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
                 out_dir=args.out or "results/table1",
                 jobs=args.jobs,
                 train=not args.no_train,
+                keep_cells=args.keep_cells,
                 **common,
             )
             from pydesc.reproduce.table1 import table1_markdown
@@ -105,6 +106,11 @@ def add_reproduce(sub) -> None:
     )
     p.add_argument(
         "--no-train", action="store_true", help="table1: train nothing; tabulate the finished runs only"
+    )
+    p.add_argument(
+        "--keep-cells",
+        action="store_true",
+        help="table1: keep the existing table's cells of rows not produced now (same preset, seeds)",
     )
     p.add_argument("--jobs", type=int, default=1, help="table1: evaluation processes (default 1)")
     p.add_argument("--no-progress", action="store_true")

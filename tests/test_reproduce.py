@@ -130,3 +130,40 @@ def test_regrasp_curves_and_extensions_write_their_files(tmp_path):
         (tmp_path / "ext" / "episodes" / "bottle-isolation-unseen" / "bottle-isolation.json").read_text()
     )
     assert all(oid.startswith("bottle-seed-") for r in record["records"] for oid in r["object_ids"])
+
+
+def test_table1_keep_cells_carries_over_the_rows_not_produced_now(tmp_path):
+    kwargs = dict(
+        categories=["bottle"],
+        preset_name="tiny",
+        episodes=3,
+        runs_dir=tmp_path / "runs",
+        out_dir=tmp_path / "results",
+        progress=False,
+    )
+    first = reproduce_table1(rows=["random"], **kwargs)
+    # Another day: the random row's cells are in table1.json, only the shape primitives are run.
+    plain = reproduce_table1(rows=["shape-primitives"], **kwargs)
+    assert {d["row"] for d in plain["cells"]} == {"shape-primitives"}  # without keep_cells: replaced
+    reproduce_table1(rows=["random"], **kwargs)
+    kept = reproduce_table1(rows=["shape-primitives"], keep_cells=True, **kwargs)
+    assert [(d["row"], d["test"]) for d in kept["cells"]] == [
+        ("shape-primitives", "isolation"),
+        ("shape-primitives", "clutter"),
+        ("random", "isolation"),
+        ("random", "clutter"),
+    ]  # table order
+
+    def outcome(d: dict) -> dict:  # eval_seconds is 0 for a cell read back from its episodes
+        return {k: v for k, v in d.items() if k != "eval_seconds"}
+
+    assert [outcome(d) for d in kept["cells"] if d["row"] == "random"] == [outcome(d) for d in first["cells"]]
+    assert kept["carried_over"] == ["bottle random / isolation", "bottle random / clutter"]
+    md = (tmp_path / "results" / "static" / "table1.md").read_text()
+    assert "| random |" in md and "| shape-primitives |" in md
+    # A table made with other settings is not mixed in.
+    with pytest.raises(ValueError, match="episodes = 3"):
+        reproduce_table1(rows=["random"], keep_cells=True, **(kwargs | {"episodes": 4}))
+    (tmp_path / "results" / "static" / "table1.json").write_text("{not json")
+    with pytest.raises(ValueError, match="not valid JSON"):
+        reproduce_table1(rows=["random"], keep_cells=True, **kwargs)

@@ -131,13 +131,17 @@ def reproduce_table1(
     progress: bool = True,
     jobs: int = 1,
     train: bool = True,
+    keep_cells: bool = False,
 ) -> dict[str, Any]:
     """Train what is missing, evaluate every cell, write the table (see the module docstring).
 
     ``jobs`` > 1 evaluates that many groups of cells at once in spawned processes (each runs on
     one thread; training always runs alone first). ``train=False`` trains nothing: rows whose
-    runs are not finished in ``runs_dir`` are left out ("not run" in the table). Returns the JSON
-    document written to ``table1.json``."""
+    runs are not finished in ``runs_dir`` are left out ("not run" in the table). ``keep_cells=True``
+    keeps, from the ``table1.json`` already in ``out_dir``, the cells this call does not produce
+    (same preset, episodes and seeds, else ``ValueError``): a row trained on another day (whose
+    run folder is gone) stays in the table beside the rows added now, and the document lists
+    the cells carried over. Returns the JSON document written to ``table1.json``."""
     _check(rows, categories, place_mode)
     out = Path(out_dir) / place_mode
     t_start = time.perf_counter()
@@ -195,6 +199,25 @@ def reproduce_table1(
         }
         for (c, row, test), cell in cells.items()
     ]
+    carried: list[dict[str, Any]] = []
+    earlier_runs: dict[str, Any] = {}
+    if keep_cells:
+        earlier = _earlier_table(
+            out / "table1.json", preset_name, episodes, seed, train_seed, train_place_mode
+        )
+        produced = set(cells)
+        carried = [
+            d for d in earlier.get("cells", []) if (d["category"], d["row"], d["test"]) not in produced
+        ]
+        rows_carried = {f"{d['category']}-{d['row']}" for d in carried}
+        earlier_runs = {k: v for k, v in earlier.get("runs", {}).items() if k in rows_carried}
+        order = {
+            (c, r, t): i
+            for i, (c, r, t) in enumerate(
+                (c, r, t) for c in PAPER_TABLE1 for r in TABLE1_ROWS for t in TEST_SCENARIOS
+            )
+        }
+        cell_rows = sorted(cell_rows + carried, key=lambda d: order[(d["category"], d["row"], d["test"])])
     document: dict[str, Any] = {
         "place_mode": place_mode,
         "train_place_mode": train_place_mode,
@@ -203,11 +226,13 @@ def reproduce_table1(
         "seed": seed,
         "train_seed": train_seed,
         "wall_clock_seconds": time.perf_counter() - t_start,
-        "runs": {
+        "runs": earlier_runs
+        | {
             name: {"run_dir": str(r.run_dir), "train_seconds": r.train_seconds, "reused": r.reused}
             for name, r in runs.items()
         },
         "cells": cell_rows,
+        "carried_over": [f"{d['category']} {d['row']} / {d['test']}" for d in carried],
     }
     write_json(out / "table1.json", document)
     write_csv(
@@ -221,6 +246,37 @@ def reproduce_table1(
     (out / "table1.md").write_text(table1_markdown(document) + "\n")
     plot_table1(document, out / "table1.png")
     return document
+
+
+def _earlier_table(
+    path: Path, preset_name: str, episodes: int, seed: int, train_seed: int, train_place_mode: str
+) -> dict[str, Any]:
+    """The ``table1.json`` at ``path`` whose cells ``keep_cells`` may carry over: none if it is
+    missing, a ``ValueError`` naming the field if it was made with other settings."""
+    import json
+
+    if not path.is_file():
+        return {}
+    try:
+        earlier = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ValueError(
+            f"keep_cells: {path} is not valid JSON ({exc}); move it away to start anew"
+        ) from None
+    wanted = {
+        "preset": preset_name,
+        "episodes": episodes,
+        "seed": seed,
+        "train_seed": train_seed,
+        "train_place_mode": train_place_mode,
+    }
+    for key, value in wanted.items():
+        if earlier.get(key) != value:
+            raise ValueError(
+                f"keep_cells: {path} was made with {key} = {earlier.get(key)!r}, this call has "
+                f"{value!r}; its cells are not comparable (move it away, or match the setting)"
+            )
+    return earlier
 
 
 def _verdict(rate: float, lo: float, hi: float, paper: float) -> str:
