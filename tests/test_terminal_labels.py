@@ -127,6 +127,8 @@ def test_terminal_labels_are_multi_step_only_and_the_laptop_preset_uses_them():
     )
     assert laptop.env == {"category": "mug", "n_samples": 100}
     assert laptop.fused_adam and not preset("laptop", "two-step-isolation").fused_adam
+    assert (laptop.grasp_targets, laptop.positive_fraction) == ("greedy-observed", 0.25)
+    assert preset("paper", "multi-step-isolation").grasp_targets == "sarsa"
     with pytest.raises(ConfigError, match="fused_adam"):
         preset("tiny", "two-step-isolation", optimizer="sgd", fused_adam=True)
     assert preset("paper", "multi-step-isolation").place_labels == "taken"

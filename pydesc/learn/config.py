@@ -314,11 +314,17 @@ _MULTI_STEP_PAPER = {"rounds": 150, "gamma": 0.98, "replay_size": 50_000, "eps_m
 # image branch (~1 s for the ~900 candidates of 200 samples), so: 100 samples per sensing in
 # training (evaluation keeps the paper's 200), 10 rounds of 500 episodes (50 scenes × 10), and a
 # replay of 100k transitions (~30 labelled places per held grasp). The network has two image
-# branches, so an SGD step costs twice the two-step one: 600 steps, fused Adam.
+# branches, so an SGD step costs twice the two-step one: 600 steps, fused Adam. With terminal
+# labels alone the run did not learn (greedy probe 0.00 in all of 4 rounds; ~99.8 % of targets
+# were 0 and the network fitted them with Q ≈ 0): grasps are valued by the best-ranked place of
+# the held grasp (greedy-observed, as the two-step laptop preset does) and a quarter of each batch
+# is drawn from the targets ≥ 0.5.
 _MULTI_STEP_LAPTOP = {
     "env": {"n_samples": 100},
     "rounds": 10,
     "place_labels": "terminal",
+    "grasp_targets": "greedy-observed",
+    "positive_fraction": 0.25,
     "episodes_per_scene": 10,
     "replay_size": 100_000,
     "gamma": 0.98,
