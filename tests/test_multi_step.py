@@ -139,6 +139,10 @@ def test_a_lying_bottle_is_stood_up_by_a_temporary_place_then_put_into_the_box()
     assert (reward, terminated, truncated) == (0.0, False, False)
     assert info["action_kind"] == "temporary place" and info["n_grasps"] > 0
     assert obs["phase"] == PHASE_GRASP and env.scene.up_tilt_deg()[0] < 5.0  # upright, re-sensed
+    # The object's new pose is exactly rigid: repeated regrasps compose poses (float32 grasp frames
+    # among them) and would drift off SO(3) until the place oracle refused the held pose.
+    R = env.scene.poses[0][:3, :3]
+    assert np.abs(R.T @ R - np.eye(3)).max() < 1e-12
     assert obs["state_vector"][1] == 1.0 and obs["state_vector"][0] == 0.0
     second = _top_grasp_and_final_place(env, obs)
     assert second is not None
@@ -282,3 +286,23 @@ def test_a_mug_lying_on_its_side_is_regrasped_into_the_box():
     env.step(second[0])
     _, reward, terminated, _, info = env.step(second[1])
     assert reward == 1.0 and terminated and info["is_success"] and not good_temporary_place(info)
+
+
+def test_nearest_rigid_projects_drifted_rotations_onto_so3():
+    from scipy.spatial.transform import Rotation
+
+    from pydesc.sim.collision import check_pose, nearest_rigid
+
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        T = np.eye(4)
+        T[:3, :3] = Rotation.random(random_state=rng).as_matrix()
+        T[:3, 3] = rng.normal(size=3)
+        drifted = T.copy()
+        drifted[:3, :3] += rng.normal(scale=1e-5, size=(3, 3))  # far past check_pose's 1e-6
+        with pytest.raises(ValueError, match="SO\\(3\\)"):
+            check_pose(drifted, "T")
+        fixed = nearest_rigid(drifted)
+        check_pose(fixed, "T")
+        assert np.abs(fixed[:3, :3] - T[:3, :3]).max() < 1e-4 and np.array_equal(fixed[:3, 3], T[:3, 3])
+        assert np.allclose(nearest_rigid(T), T, atol=1e-12)  # a rigid pose is left as it is

@@ -72,6 +72,7 @@ from pydesc.geometry import (
 from pydesc.objects.model import ObjectModel
 from pydesc.objects.pools import SPLITS
 from pydesc.sim.box import BoxConfig, BoxPlaceChecker, final_place_set
+from pydesc.sim.collision import nearest_rigid
 from pydesc.sim.grasps import GRASP_MODES, GraspConfig, GraspOracle, GraspOutcome, check_mode
 from pydesc.sim.physics import SimulationError
 from pydesc.sim.places import (
@@ -494,7 +495,7 @@ class MultiStepEnv:
             T = T.copy()
             T[2, 3] -= max(0.0, out.gap_m)
         poses = np.array(ep.current.scene.poses, dtype=np.float64)
-        poses[held.object_index] = T
+        poses[held.object_index] = nearest_rigid(T)  # no drift off SO(3) over repeated regrasps
         scene = replace(ep.current.scene, poses=poses)
         ep.held, ep.temporary_places = None, ep.temporary_places + 1
         ep.on_table_after_temporary = True

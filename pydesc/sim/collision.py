@@ -51,6 +51,20 @@ def check_pose(T: ArrayLike, name: str) -> NDArray[np.float64]:
     return np.ascontiguousarray(a)
 
 
+def nearest_rigid(T: ArrayLike) -> NDArray[np.float64]:
+    """``T`` with its rotation replaced by the nearest rotation matrix (SVD projection onto SO(3)):
+    poses composed over and over — an object put down and picked up again in a multi-step
+    episode, float32 grasp frames among the factors — drift off SO(3) by a little each time, and
+    :func:`check_pose` would eventually refuse them."""
+    a = np.array(T, dtype=np.float64)
+    U, _, Vt = np.linalg.svd(a[:3, :3])
+    if np.linalg.det(U @ Vt) < 0.0:
+        U[:, -1] = -U[:, -1]
+    a[:3, :3] = U @ Vt
+    a[3] = (0.0, 0.0, 0.0, 1.0)
+    return a
+
+
 @dataclass(frozen=True)
 class Collisions:
     """Which bodies a query found in contact."""
