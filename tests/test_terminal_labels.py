@@ -183,9 +183,15 @@ def test_place_groups_link_each_held_grasp_to_its_places(tmp_path):
         assert len(taken) == 1 and m.done[members].sum() >= len(members) - 1
     # Transitions outside any group: grasps without a place after them, first grasps' states.
     assert (m.group[:n] == NO_GROUP).sum() + sum((m.group[:n] == g).sum() for g in m.nx_group[grasps]) == n
-    again = ReplayMemory.from_state(m.state())  # checkpoints keep the groups
+    import torch
+
+    # Checkpoints keep the groups (through the tensors that Trainer._checkpoint writes).
+    as_written = {k: torch.from_numpy(np.ascontiguousarray(v)).numpy() for k, v in m.state().items()}
+    again = ReplayMemory.from_state(as_written)
     assert np.array_equal(again.group, m.group) and np.array_equal(again.nx_group, m.nx_group)
     assert again.groups_made == m.groups_made
+    resumed = Trainer(trainer.config, trainer.run_dir, resume=True, progress=False)
+    assert np.array_equal(resumed.replay.nx_group, m.nx_group) and resumed.replay.groups_made == m.groups_made
     old = {k: v for k, v in m.state().items() if k not in ("group", "nx_group", "groups_made")}
     assert (ReplayMemory.from_state(old).nx_group == NO_GROUP).all()  # older checkpoints: none
 

@@ -192,7 +192,7 @@ class ReplayMemory:
             "meta": np.array(
                 [self.capacity, self.n_images, self.vector_dim, self.size, self.cursor, self.total_added]
             ),
-            "groups_made": np.array(self.groups_made),
+            "groups_made": np.array([self.groups_made]),
             "group": self.group,
             "nx_group": self.nx_group,
             "x_img": self.x_img,
@@ -215,7 +215,7 @@ class ReplayMemory:
         if "group" in state:  # checkpoints from before place groups have none
             mem.group = np.array(state["group"], np.int64, copy=True)
             mem.nx_group = np.array(state["nx_group"], np.int64, copy=True)
-            mem.groups_made = int(state["groups_made"])
+            mem.groups_made = int(np.asarray(state["groups_made"]).reshape(-1)[0])
         mem.size, mem.cursor, mem.total_added = size, cursor, total
         return mem
 
