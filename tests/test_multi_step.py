@@ -135,6 +135,8 @@ def test_a_lying_bottle_is_stood_up_by_a_temporary_place_then_put_into_the_box()
     assert first is not None
     obs, reward, terminated, _, _ = env.step(first[0])
     assert not terminated
+    R_held = env._ep().held.T_hand_object[:3, :3]
+    assert np.abs(R_held.T @ R_held - np.eye(3)).max() < 1e-12  # exactly rigid in-hand pose
     obs, reward, terminated, truncated, info = env.step(first[1])
     assert (reward, terminated, truncated) == (0.0, False, False)
     assert info["action_kind"] == "temporary place" and info["n_grasps"] > 0
