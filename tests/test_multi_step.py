@@ -141,8 +141,8 @@ def test_a_lying_bottle_is_stood_up_by_a_temporary_place_then_put_into_the_box()
     assert (reward, terminated, truncated) == (0.0, False, False)
     assert info["action_kind"] == "temporary place" and info["n_grasps"] > 0
     assert obs["phase"] == PHASE_GRASP and env.scene.up_tilt_deg()[0] < 5.0  # upright, re-sensed
-    # The object's new pose is exactly rigid: repeated regrasps compose poses (float32 grasp frames
-    # among them) and would drift off SO(3) until the place oracle refused the held pose.
+    # The object's new pose is exactly rigid: repeated regrasps compose poses (settled ones from
+    # float32 physics among them) and would drift off SO(3) until the place oracle refused them.
     R = env.scene.poses[0][:3, :3]
     assert np.abs(R.T @ R - np.eye(3)).max() < 1e-12
     assert obs["state_vector"][1] == 1.0 and obs["state_vector"][0] == 0.0

@@ -447,9 +447,10 @@ class MultiStepEnv:
             ep.phase = PHASE_DONE
             info["is_success"] = False
             return self._observation(), 0.0, True, False, info
-        # Exactly rigid in-hand pose: grasp frames (float32 in the core) and settled poses are rigid
-        # to ~1e-7 each, and a multi-step episode composes them again after every temporary place;
-        # past check_pose's 1e-6 the place oracle refused the held pose (a training round crashed).
+        # Exactly rigid in-hand pose: settled object poses come from float32 physics (rigid to only
+        # ~3e-8 to 3e-7 in 8 scenes measured; the grasp frames are float64, rigid to 1e-15), a
+        # multi-step episode composes poses again after every temporary place, and past
+        # check_pose's 1e-6 the place oracle refused the held pose (a training round crashed).
         assert out.T_hand_object is not None
         out = replace(out, T_hand_object=nearest_rigid(out.T_hand_object))
         ep.held, ep.held_descriptor = out, ep.current.descriptors[index]

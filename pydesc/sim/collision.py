@@ -54,8 +54,8 @@ def check_pose(T: ArrayLike, name: str) -> NDArray[np.float64]:
 def nearest_rigid(T: ArrayLike) -> NDArray[np.float64]:
     """``T`` with its rotation replaced by the nearest rotation matrix (SVD projection onto SO(3)):
     poses composed over and over — an object put down and picked up again in a multi-step
-    episode, float32 grasp frames among the factors — drift off SO(3) by a little each time, and
-    :func:`check_pose` would eventually refuse them."""
+    episode, its settled pose from float32 physics among the factors — drift off SO(3) by a
+    little each time, and :func:`check_pose` would eventually refuse them."""
     a = np.array(T, dtype=np.float64)
     U, _, Vt = np.linalg.svd(a[:3, :3])
     if np.linalg.det(U @ Vt) < 0.0:
