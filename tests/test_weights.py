@@ -262,7 +262,8 @@ def test_shipped_weights_load_by_name_and_evaluate(capsys):
     from pydesc.learn.weights import shipped_weights
 
     shipped = shipped_weights()
-    assert {"bottle-isolation", "bottle-clutter", "mug-clutter"} <= set(shipped), "the trained networks ship"
+    standard = {"bottle-isolation", "bottle-clutter", "mug-isolation", "mug-clutter", "mug-regrasp"}
+    assert standard <= set(shipped), "the trained networks ship"
     for name, path in shipped.items():
         net, meta = load_weights(name)
         assert isinstance(net, TwoStepQNet | MultiStepQNet)
