@@ -122,8 +122,11 @@ def test_hindsight_sgd_fits_the_place_labels(tmp_path):
     trainer = Trainer(config, tmp_path / "fit", progress=False)
     trainer.train()
     losses = trainer.sgd(trainer.label(), np.random.default_rng(0))
-    first = trainer.metrics[0]["loss_first"]
-    assert losses[-15:].mean() < 0.5 * first
+    # Like for like: the end of this pass against its own start, on the same labels. (Round 0's
+    # first loss was on other labels: after the round, greedy-place lookups can give grasps
+    # targets of 1, and on one CPU they did — 3 of 12 — so that comparison failed at 0.075 vs
+    # 0.5 × 0.024 while this pass fitted its labels 4.4×.)
+    assert losses[-15:].mean() < 0.5 * losses[:15].mean()
 
 
 def test_best_probe_export_writes_the_best_probed_rounds_network_and_resumes_exactly(tmp_path):
