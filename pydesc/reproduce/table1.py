@@ -32,6 +32,13 @@ __all__ = ["TRAINED_ROWS", "reproduce_table1"]
 
 TRAINED_ROWS = ("isolation", "clutter", "isolation-lv", "clutter-lv")
 
+_TABLE_ORDER = {
+    key: i
+    for i, key in enumerate((c, r, t) for c in PAPER_TABLE1 for r in TABLE1_ROWS for t in TEST_SCENARIOS)
+}
+"""Position of each (category, row, test scenario) cell in the table: the one order of every
+writer, whether a cell was evaluated now or carried over with ``keep_cells``."""
+
 
 def _check(rows: Sequence[str], categories: Sequence[str], place_mode: str) -> None:
     bad_rows = [r for r in rows if r not in TABLE1_ROWS]
@@ -175,14 +182,7 @@ def reproduce_table1(
     for group, group_cells in zip(groups, found):
         for row in group.rows:
             cells[(group.category, row, group.test)] = group_cells[_policy_name(row)]
-    # Table order: category, row, test scenario.
-    cells = {
-        (c, r, t): cells[(c, r, t)]
-        for c in categories
-        for r in TABLE1_ROWS
-        for t in TEST_SCENARIOS
-        if (c, r, t) in cells
-    }
+    cells = {key: cells[key] for key in sorted(cells, key=_TABLE_ORDER.__getitem__)}
     cell_rows: list[dict[str, Any]] = [
         {
             "category": c,
@@ -211,13 +211,9 @@ def reproduce_table1(
         ]
         rows_carried = {f"{d['category']}-{d['row']}" for d in carried}
         earlier_runs = {k: v for k, v in earlier.get("runs", {}).items() if k in rows_carried}
-        order = {
-            (c, r, t): i
-            for i, (c, r, t) in enumerate(
-                (c, r, t) for c in PAPER_TABLE1 for r in TABLE1_ROWS for t in TEST_SCENARIOS
-            )
-        }
-        cell_rows = sorted(cell_rows + carried, key=lambda d: order[(d["category"], d["row"], d["test"])])
+        cell_rows = sorted(
+            cell_rows + carried, key=lambda d: _TABLE_ORDER[(d["category"], d["row"], d["test"])]
+        )
     document: dict[str, Any] = {
         "place_mode": place_mode,
         "train_place_mode": train_place_mode,
