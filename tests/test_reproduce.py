@@ -130,6 +130,15 @@ def test_regrasp_curves_and_extensions_write_their_files(tmp_path):
         (tmp_path / "ext" / "episodes" / "bottle-isolation-unseen" / "bottle-isolation.json").read_text()
     )
     assert all(oid.startswith("bottle-seed-") for r in record["records"] for oid in r["object_ids"])
+    # The 12-channel cell is mug-isolation's test-pool cell: the unseen-object table reads it back
+    # instead of playing the same scenes again.
+    twelve = tmp_path / "ext" / "episodes" / "mug-isolation-test" / "mug-isolation.json"
+    before = twelve.stat().st_mtime_ns
+    again = reproduce_extensions(
+        unseen_runs=["mug-isolation"], channels=False, episodes=2, out_dir=tmp_path / "ext", **common
+    )
+    assert twelve.stat().st_mtime_ns == before
+    assert again["unseen"]["mug-isolation"]["test"]["rate"] == ext["channels"]["12"]["rate"]
 
 
 def test_table1_keep_cells_carries_over_the_rows_not_produced_now(tmp_path):

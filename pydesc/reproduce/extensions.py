@@ -43,6 +43,38 @@ def _policy(run_weights: Path, name: str):
     return QPolicy.from_weights(run_weights, name)
 
 
+def _pool_cell(
+    name: str,
+    weights: Path,
+    out: Path,
+    *,
+    unseen: bool,
+    episodes: int,
+    seed: int,
+    progress: bool,
+) -> Cell:
+    """Standard run ``name``'s cell on its test pool (or on the unseen pool), in
+    ``<out>/episodes/<name>-test`` (``-unseen``). One folder per policy and pool, so the channel
+    comparison and the unseen-object table read back each other's episodes instead of playing
+    the same 300 scenes twice."""
+    from pydesc.geometry import DescriptorConfig
+
+    spec = run_spec(name)
+    descriptor = DescriptorConfig(volume=spec.descriptor_volume, unknown_space=spec.unknown_space)  # type: ignore[arg-type]
+    objects: dict[str, Any] = {"pool": _unseen_pool(spec.category)} if unseen else {"split": "test"}
+    return evaluate_cells(
+        [_policy(weights, name)],
+        spec.env_id,
+        out / "episodes" / f"{name}-{'unseen' if unseen else 'test'}",
+        category=spec.category,
+        episodes=episodes,
+        seed=seed,
+        progress=progress,
+        descriptor=descriptor,
+        **objects,
+    )[name]
+
+
 def reproduce_extensions(
     *,
     unseen_runs: Sequence[str] = ("bottle-isolation", "mug-isolation"),
@@ -55,38 +87,18 @@ def reproduce_extensions(
     out_dir: str | Path = "results/extensions",
     progress: bool = True,
 ) -> dict[str, Any]:
-    from pydesc.geometry import DescriptorConfig
-
     t0 = time.perf_counter()
     out = Path(out_dir)
     document: dict[str, Any] = {"preset": preset_name, "episodes": episodes, "seed": seed}
     lines: list[str] = []
+    common = {"episodes": episodes, "seed": seed, "progress": progress}
     if channels:
         twelve = ensure_trained("mug-isolation", preset_name, runs_dir, seed=train_seed, progress=progress)
         fifteen = ensure_trained(
             "mug-isolation-unknown", preset_name, runs_dir, seed=train_seed, progress=progress
         )
-        common = {
-            "category": "mug",
-            "split": "test",
-            "episodes": episodes,
-            "seed": seed,
-            "progress": progress,
-        }
-        c12 = evaluate_cells(
-            [_policy(twelve.weights, "trained-12-channels")],
-            "two-step-isolation",
-            out / "episodes" / "mug-channels-12",
-            descriptor=DescriptorConfig(),
-            **common,  # type: ignore[arg-type]
-        )["trained-12-channels"]
-        c15 = evaluate_cells(
-            [_policy(fifteen.weights, "trained-15-channels")],
-            "two-step-isolation",
-            out / "episodes" / "mug-channels-15",
-            descriptor=DescriptorConfig(unknown_space=True),
-            **common,  # type: ignore[arg-type]
-        )["trained-15-channels"]
+        c12 = _pool_cell("mug-isolation", twelve.weights, out, unseen=False, **common)  # type: ignore[arg-type]
+        c15 = _pool_cell("mug-isolation-unknown", fifteen.weights, out, unseen=False, **common)  # type: ignore[arg-type]
         document["channels"] = {
             "12": asdict(c12),
             "15": asdict(c15),
@@ -111,32 +123,11 @@ def reproduce_extensions(
         ]
         document["unseen"] = {}
         for name in unseen_runs:
-            spec = run_spec(name)
             run = ensure_trained(name, preset_name, runs_dir, seed=train_seed, progress=progress)
-            descriptor = DescriptorConfig(volume=spec.descriptor_volume, unknown_space=spec.unknown_space)  # type: ignore[arg-type]
-            common = {
-                "category": spec.category,
-                "episodes": episodes,
-                "seed": seed,
-                "progress": progress,
-                "descriptor": descriptor,
-            }
-            test = evaluate_cells(
-                [_policy(run.weights, name)],
-                spec.env_id,
-                out / "episodes" / f"{name}-test",
-                split="test",
-                **common,  # type: ignore[arg-type]
-            )[name]
-            unseen = evaluate_cells(
-                [_policy(run.weights, name)],
-                spec.env_id,
-                out / "episodes" / f"{name}-unseen",
-                pool=_unseen_pool(spec.category),
-                **common,  # type: ignore[arg-type]
-            )[name]
+            test = _pool_cell(name, run.weights, out, unseen=False, **common)  # type: ignore[arg-type]
+            unseen = _pool_cell(name, run.weights, out, unseen=True, **common)  # type: ignore[arg-type]
             document["unseen"][name] = {"test": asdict(test), "unseen": asdict(unseen)}
-            lines.append(f"| {name} | {spec.env_id} | {test.text()} | {unseen.text()} |")
+            lines.append(f"| {name} | {run_spec(name).env_id} | {test.text()} | {unseen.text()} |")
     document["wall_clock_seconds"] = time.perf_counter() - t0
     write_json(out / "extensions.json", document)
     (out / "extensions.md").write_text("\n".join(lines).rstrip() + "\n")
