@@ -8,7 +8,6 @@ folder is always safe.
 from __future__ import annotations
 
 import os
-import uuid
 from pathlib import Path
 from typing import Any
 
@@ -31,12 +30,11 @@ def atomic_savez(path: str | Path, **arrays: Any) -> Path:
     of racing on one temporary name."""
     import numpy as np
 
+    from pydesc.files import atomic_path
+
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f"{path.name}.{os.getpid()}-{uuid.uuid4().hex[:8]}.tmp.npz")
-    try:
+    if path.suffix != ".npz":
+        raise ValueError(f"atomic_savez: {path} must end in .npz (numpy would append it)")
+    with atomic_path(path, durable=False) as tmp:
         np.savez(tmp, **arrays)
-        tmp.replace(path)
-    finally:
-        tmp.unlink(missing_ok=True)
     return path

@@ -28,7 +28,6 @@ import argparse
 import json
 import os
 import sys
-import tempfile
 import time
 import warnings
 from collections.abc import Sequence
@@ -44,6 +43,7 @@ from scipy.spatial import cKDTree
 from pydesc.envs.config import PAPER_N_SAMPLES
 from pydesc.envs.scenes import PLACE_SET_SIZE
 from pydesc.envs.two_step import AFTERSTATE_DIM
+from pydesc.files import write_text_atomic
 from pydesc.geometry import (
     CandidateConfig,
     CloudConfig,
@@ -351,11 +351,7 @@ def _parser() -> _Parser:
 
 
 def _write_json(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.replace(tmp, path)
+    write_text_atomic(path, text)
 
 
 def plan_main(argv: Sequence[str] | None = None) -> int:

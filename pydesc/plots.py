@@ -34,10 +34,9 @@ def _new_figure(width_in: float, height_in: float):  # -> (Figure, FigureCanvasA
 
 
 def _save(figure, path: PathLike) -> Path:
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(out, format="png")
-    return out
+    from pydesc.files import save_figure
+
+    return save_figure(figure, path, dpi=int(figure.dpi))
 
 
 # ----------------------------------------------------------------------------------------------

@@ -47,3 +47,9 @@ def test_a_failed_write_leaves_no_temporary_and_keeps_the_old_entry(tmp_path):
     with np.load(path) as z:
         np.testing.assert_array_equal(z["a"], np.arange(3))
     assert sorted(p.name for p in tmp_path.iterdir()) == ["entry.npz"]
+
+
+def test_an_entry_name_without_npz_is_refused(tmp_path):
+    # numpy would write "entry.npz.npz" beside the name and the rename would miss it.
+    with pytest.raises(ValueError, match=r"\.npz"):
+        atomic_savez(tmp_path / "entry", a=np.arange(3))

@@ -107,6 +107,20 @@ def test_save_is_atomic_and_leaves_no_temp_files(tmp_path, saved):
     assert load_weights(target)[1].kind == "two-step"
 
 
+def test_saved_weights_are_readable_by_others(tmp_path, saved):
+    # They ship in the package: tempfile.mkstemp's 0600 made them unreadable to other users.
+    import os
+    import stat
+
+    net = saved[0]
+    umask = os.umask(0o022)
+    try:
+        path = save_weights(tmp_path / "w.pt", net, _meta(net))
+    finally:
+        os.umask(umask)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o644
+
+
 def test_save_rejects_metadata_of_another_network(tmp_path):
     net = _net()
     with pytest.raises(WeightsError, match="the network is two-step / 12 channels"):

@@ -4,8 +4,6 @@ failure breakdown, and their JSON and markdown forms."""
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
@@ -15,6 +13,7 @@ from typing import Any
 from pydesc.envs.multi_step import good_temporary_place
 from pydesc.envs.stats import wilson_interval
 from pydesc.evaluation.failures import FAILURE_CATEGORIES
+from pydesc.files import write_text_atomic
 
 __all__ = ["EpisodeRecord", "EvaluationResult", "comparison_markdown"]
 
@@ -197,18 +196,8 @@ class EvaluationResult:
 
     def to_json(self, path: str | Path) -> Path:
         """Write :meth:`to_dict` to ``path`` atomically (a reader never sees half a file)."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-        try:
-            with os.fdopen(fd, "w") as f:
-                # Overrides may hold objects (a custom pool): their repr is the honest record.
-                json.dump(self.to_dict(), f, indent=1, default=repr)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        return path
+        # Overrides may hold objects (a custom pool): their repr is the honest record.
+        return write_text_atomic(path, json.dumps(self.to_dict(), indent=1, default=repr))
 
     def to_markdown(self) -> str:
         """The result as a two-column markdown table, failures included (zeros left out)."""

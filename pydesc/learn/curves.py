@@ -11,6 +11,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from pydesc.files import save_figure
+
 __all__ = ["plot_learning_curve"]
 
 
@@ -42,8 +44,4 @@ def plot_learning_curve(metrics: Sequence[dict[str, Any]], path: str | Path, tit
     ax.legend(lines[0] + extra[0], lines[1] + extra[1], loc="upper left", fontsize=8)
     ax.set_title(title or "learning curve")
     fig.tight_layout()
-    tmp = path.with_name(path.stem + ".tmp.png")
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    tmp.replace(path)
-    return path
+    return save_figure(fig, path)

@@ -9,13 +9,13 @@ is a plain dict of tensors, numbers and strings read back with ``torch.load(weig
 from __future__ import annotations
 
 import json
-import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import IO, Any
 
 import torch
 
+from pydesc.files import write_bytes_atomic, write_text_atomic
 from pydesc.learn.config import ConfigError, TrainConfig
 
 __all__ = [
@@ -43,16 +43,11 @@ class CheckpointError(RunError):
 
 
 def atomic_write_bytes(path: Path, write: Callable[[IO[bytes]], Any]) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
-        write(f)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    write_bytes_atomic(path, write)
 
 
 def atomic_write_text(path: Path, text: str) -> None:
-    atomic_write_bytes(path, lambda f: f.write(text.encode()))
+    write_text_atomic(path, text)
 
 
 def start_run_folder(run_dir: Path, config: TrainConfig) -> None:

@@ -37,7 +37,6 @@ import hashlib
 import json
 import os
 import pickle
-import tempfile
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -45,6 +44,7 @@ from typing import Any
 import torch
 from torch import nn
 
+from pydesc.files import write_bytes_atomic
 from pydesc.geometry import DescriptorConfig
 from pydesc.learn.networks import MultiStepQNet, TwoStepQNet
 
@@ -238,18 +238,7 @@ def save_weights(
         "state_dict": state,
         "sha256": _digest(meta, state),
     }
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            torch.save(payload, f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return write_bytes_atomic(path, lambda f: torch.save(payload, f))
 
 
 # ----------------------------------------------------------------------------- load

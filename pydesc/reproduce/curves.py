@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from pydesc.files import save_figure
 from pydesc.reproduce.cells import write_csv, write_json
 from pydesc.reproduce.training import ensure_trained
 
@@ -104,7 +105,4 @@ def plot_curves(document: dict[str, Any], path: str | Path) -> Path:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

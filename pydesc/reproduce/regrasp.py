@@ -17,6 +17,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
+from pydesc.files import save_figure
 from pydesc.reproduce.cells import evaluate_cells, write_json
 from pydesc.reproduce.paper import PAPER_REGRASP_MUG
 from pydesc.reproduce.training import ensure_trained
@@ -122,7 +123,4 @@ def plot_regrasp_curve(metrics: list[dict[str, Any]], path: str | Path) -> Path:
     ax.legend(fontsize=8)
     ax.set_title("multi-step mugs in isolation (regrasp)")
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from pydesc.files import save_figure
 from pydesc.reproduce.cells import Cell, evaluate_cells, write_csv, write_json
 from pydesc.reproduce.paper import PAPER_TABLE1, TABLE1_ROWS, TEST_SCENARIOS
 from pydesc.reproduce.training import TrainedRun, ensure_trained, find_trained
@@ -357,7 +358,4 @@ def plot_table1(document: dict[str, Any], path: str | Path) -> Path:
         ax.grid(axis="y", alpha=0.3)
         ax.legend(fontsize=7, loc="upper right")
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
