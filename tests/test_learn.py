@@ -108,6 +108,9 @@ def test_config_rejects_unknown_keys_and_impossible_values(tmp_path):
         TrainConfig(lr=float("nan"))
     with pytest.raises(ConfigError, match="`env`"):
         TrainConfig(env={"categroy": "mug"})
+    for key in ("max_actions", "temporary_upright", "static_box_walls"):
+        with pytest.raises(ConfigError, match=f"env.{key}.*multi-step"):
+            TrainConfig(env={key: 3})  # a two-step run
     with pytest.raises(ConfigError, match="eps_min"):
         TrainConfig(eps_min=0.9, eps_start=0.5)
     with pytest.raises(ConfigError, match="`device`"):

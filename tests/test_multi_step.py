@@ -308,3 +308,91 @@ def test_nearest_rigid_projects_drifted_rotations_onto_so3():
         check_pose(fixed, "T")
         assert np.abs(fixed[:3, :3] - T[:3, :3]).max() < 1e-4 and np.array_equal(fixed[:3, 3], T[:3, 3])
         assert np.allclose(nearest_rigid(T), T, atol=1e-12)  # a rigid pose is left as it is
+
+
+# ----------------------------------------------------------------------------- the paper's checks vs ours
+
+
+def _final_outcomes(env: MultiStepEnv, obs, walls: bool, max_grasps: int = 25):
+    """Static box outcomes of the first ``max_grasps`` top grasps × all final places, by a checker
+    with or without the walls, on the env's current scene."""
+    scene = env.scene
+    checker = BoxPlaceChecker(scene, env.config.box, env.config.place, static_walls=walls)
+    finals = [P for P, s in zip(obs["place_poses"], obs["place_ids"]) if s >= N_TEMPORARY]
+    out = {}
+    tops = [g for g, P in enumerate(obs["grasp_poses"]) if P[2, 0] < -0.9 and env.preview_grasp(g).success]
+    for g in tops[:max_grasps]:
+        held = env.preview_grasp(g)
+        for j, T_wh in enumerate(finals):
+            out[g, j] = checker.outcome(held.object_index, held.T_hand_object, T_wh)
+    return out
+
+
+def test_without_walls_the_static_box_check_only_drops_the_wall_failures():
+    # An upright mug, top-grasped at its rim, hangs off-centre under a hand at the box centre: with
+    # walls some final places hit them or overhang; the paper's check (floor only) keeps every
+    # other check and every success.
+    env = _env(category="mug", pool=(0, 1, 2, 3))
+    obs, _ = env.reset(seed=0, options={"face": "upright"})
+    walled, open_ = _final_outcomes(env, obs, True), _final_outcomes(env, obs, False)
+    assert walled.keys() == open_.keys() and len(walled) > 0
+    freed = 0
+    for key, w in walled.items():
+        o = open_[key]
+        assert not any(c.startswith(("box/wall", "hand/box/wall")) for c in o.collisions)
+        assert o.reason != "outside box"
+        if w.success:
+            assert o == w  # a success stays one, with the same tilt and gap
+        wall_only = w.reason == "outside box" or (
+            w.reason == "collision" and all("box/wall" in c for c in w.collisions)
+        )
+        if not wall_only and not w.success:
+            assert o.reason == w.reason  # failures for other reasons stay
+        freed += wall_only and o.success
+    assert freed > 0, "no final place of this mug was stopped by the walls alone"
+    # The env's default is the paper's check, and the strict one is one flag away.
+    assert not env.config.static_box_walls and not env._ep().current.box_checker.static_walls
+    strict = _env(static_box_walls=True)
+    strict.reset(seed=0, options={"face": "upright"})
+    assert strict._ep().current.box_checker.static_walls
+
+
+def test_temporary_places_fail_only_on_collision_or_height_unless_upright_is_asked():
+    # The same lying bottle (same seed) in the paper's rule and in our stricter one.
+    paper, strict = _env(), _env(temporary_upright=True)
+    obs, _ = paper.reset(seed=0, options={"face": "+x"})
+    obs_strict, _ = strict.reset(seed=0, options={"face": "+x"})
+    np.testing.assert_array_equal(obs["grasp_poses"], obs_strict["grasp_poses"])
+    temporary = [j for j, s in enumerate(obs["place_ids"]) if s < N_TEMPORARY]
+    grasps = [g for g in range(len(obs["grasp_poses"])) if paper.preview_grasp(g).success][:15]
+    tilted_successes = 0
+    for g in grasps:
+        for j in temporary:
+            p, s = paper.preview_place(j, grasp_index=g), strict.preview_place(j, grasp_index=g)
+            assert (p.tilt_deg, p.gap_m, p.collisions) == (s.tilt_deg, s.gap_m, s.collisions)
+            assert p.success == (not p.collisions and p.gap_m <= paper.config.place.max_gap_m)
+            if s.reason == "tilt":
+                tilted_successes += p.success
+            else:
+                assert p.success == s.success and p.reason == s.reason
+    assert tilted_successes > 0
+    # A tilted temporary place goes on to a re-sensed grasp phase with the object touching the table.
+    for g in grasps:
+        for j in temporary:
+            out = paper.preview_place(j, grasp_index=g)
+            if out.success and out.tilt_deg > 45.0:
+                paper.step(g)
+                next_obs, reward, terminated, _, info = paper.step(j)
+                assert (reward, terminated, next_obs["phase"]) == (0.0, False, PHASE_GRASP)
+                assert info["place_reason"] == "ok" and info["tilt_deg"] > 45.0
+                vertices = paper.scene.models[0].vertices
+                T = paper.scene.poses[0]
+                assert (vertices @ T[:3, :3].T + T[:3, 3])[:, 2].min() == pytest.approx(0.0, abs=1e-9)
+                return
+    pytest.fail("no temporary place left the lying bottle tilted")
+
+
+def test_the_check_flags_must_be_bools():
+    for name in ("temporary_upright", "static_box_walls"):
+        with pytest.raises(ValueError, match=name):
+            _env(**{name: "yes"})

@@ -161,6 +161,11 @@ def test_tilted_place_of_a_narrow_bottle_passes_static_but_falls_over_in_physics
     assert physics.gap_m == pytest.approx(0.005, abs=1e-6)
     assert outcomes[8.0]["static"].success and outcomes[8.0]["physics"].success
     assert outcomes[8.0]["physics"].tilt_deg < 2.0
+    # A temporary place (upright=False, the multi-step task's) succeeds wherever the object comes
+    # to rest on the table: the same simulation, only the tilt verdict differs.
+    lying = place_oracle(scene).outcome(0, grasp.T_hand_object, T_world_hand, "physics", upright=False)
+    assert lying.success and lying.reason == "ok" and lying.tilt_deg == physics.tilt_deg
+    np.testing.assert_array_equal(lying.T_world_object_after, physics.T_world_object_after)
 
 
 def test_physics_place_into_the_table_is_a_collision_and_is_memoized(scene, spot, top_grasp):

@@ -23,7 +23,12 @@ def test_standard_run_names_map_to_their_configs():
         3,
     )
     assert run_config("mug-isolation-unknown", "tiny").unknown_space
-    assert run_config("mug-regrasp", "tiny").multi_step
+    regrasp = run_config("mug-regrasp", "tiny")
+    assert regrasp.multi_step
+    # The multi-step place checks are written into the run's config (the paper's), so a run folder
+    # trained under other checks is refused instead of silently reused.
+    assert regrasp.env["temporary_upright"] is False and regrasp.env["static_box_walls"] is False
+    assert "temporary_upright" not in run_config("mug-isolation", "tiny").env
     with pytest.raises(ConfigError, match="bottle-isolation"):
         run_spec("teapot-isolation")
 

@@ -125,7 +125,12 @@ def test_terminal_labels_are_multi_step_only_and_the_laptop_preset_uses_them():
         100_000,
         10,
     )
-    assert laptop.env == {"category": "mug", "n_samples": 100}
+    assert laptop.env == {
+        "category": "mug",
+        "n_samples": 100,
+        "temporary_upright": False,  # the paper's place checks, written out
+        "static_box_walls": False,
+    }
     assert laptop.fused_adam and not preset("laptop", "two-step-isolation").fused_adam
     assert (laptop.grasp_targets, laptop.positive_fraction) == ("greedy-observed", 0.25)
     assert preset("paper", "multi-step-isolation").grasp_targets == "sarsa"

@@ -13,7 +13,10 @@ Actions alternate between a grasp and a place, up to :attr:`MultiStepConfig.max_
    followed by the *final* places into the open box (:func:`pydesc.sim.box.final_place_set`, hand
    down only, 16 poses). A final place ends the episode with reward 1 iff it is good
    (:class:`pydesc.sim.box.BoxPlaceChecker`; ``physics``: released into the box as a SAPIEN static
-   body). A bad temporary place ends it with reward 0. A good temporary place puts the object back
+   body; the static check sees the box floor only unless :attr:`MultiStepConfig.static_box_walls`).
+   A bad temporary place ends it with reward 0: one whose object collides or is released more than
+   3 cm up (paper; and not upright too with :attr:`MultiStepConfig.temporary_upright`). A good
+   temporary place puts the object back
    on the table: in ``static`` mode at its release pose lowered straight down by the release gap
    (at most 3 cm) so it touches the table, in ``physics`` mode where it came to rest after the
    release (:attr:`pydesc.sim.places.PlaceOutcome.T_world_object_after`); then the scene is
@@ -148,9 +151,24 @@ class MultiStepConfig:
     grasp: GraspConfig = field(default_factory=GraspConfig)
     place: PlaceConfig = field(default_factory=PlaceConfig)
     box: BoxConfig = field(default_factory=BoxConfig)
+    temporary_upright: bool = False
+    """Whether a temporary place must also leave the object upright (tilt ≤ 20°). ``False``
+    (paper): it fails only when the object collides or is released more than 3 cm up; the paper's
+    text ("a temporary placement only fails if the mug is so high it rolls away after dropped or
+    too low it is pushed into the table") and the authors' simulation (``okTemp = not collide and
+    not gap``) agree. ``True`` was our earlier, stricter rule: only about 2 % of exploratory
+    temporary places passed it, and the learned policy never regrasped."""
+    static_box_walls: bool = False
+    """Whether ``static`` final places check the box walls (``"box/wall…"`` collisions and
+    ``"outside box"``). ``False`` (paper): the static check sees the box floor only, like the
+    authors' simulated check at the box spot; ``physics`` final places always release into the
+    real box, walls included. ``True`` is ours, stricter (see :mod:`pydesc.sim.box`)."""
 
     def __post_init__(self) -> None:
         check_mode(self.grasp_mode, GRASP_MODES, "grasp_mode")
+        for name in ("temporary_upright", "static_box_walls"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"invalid argument `{name}`: expected a bool, got {getattr(self, name)!r}")
         check_mode(self.place_mode, PLACE_MODES, "place_mode")
         if self.split not in SPLITS:
             raise ValueError(f"invalid argument `split`: expected one of {SPLITS}, got {self.split!r}")
@@ -391,7 +409,7 @@ class MultiStepEnv:
                 grasp_afterstates=readonly(after),
                 grasp_oracle=GraspOracle(scene, cfg.grasp),
                 place_oracle=PlaceOracle(scene, cfg.place),
-                box_checker=BoxPlaceChecker(scene, cfg.box, cfg.place),
+                box_checker=BoxPlaceChecker(scene, cfg.box, cfg.place, static_walls=cfg.static_box_walls),
             ),
             "",
         )
@@ -465,7 +483,11 @@ class MultiStepEnv:
                 held.object_index, held.T_hand_object, T_wh, mode=self.config.place_mode
             )
         return ep.current.place_oracle.outcome(
-            held.object_index, held.T_hand_object, T_wh, self.config.place_mode
+            held.object_index,
+            held.T_hand_object,
+            T_wh,
+            self.config.place_mode,
+            upright=self.config.temporary_upright,
         )
 
     def _place(self, ep: _Episode, index: int) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:

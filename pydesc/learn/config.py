@@ -41,9 +41,13 @@ PLACE_LABELS = ("taken", "all", "terminal")
 GRASP_TARGETS = ("sarsa", "greedy-observed")
 EXPORTS = ("last", "best-probe")
 
+# The multi-step environment's place checks, the paper's (pydesc.envs.multi_step.MultiStepConfig).
+MULTI_STEP_CHECKS: dict[str, Any] = {"temporary_upright": False, "static_box_walls": False}
+MULTI_STEP_ENV_KEYS = frozenset({"max_actions", *MULTI_STEP_CHECKS})
+
 # Environment config fields a run may set (all JSON values); others keep the env's defaults.
 ENV_OVERRIDE_KEYS = frozenset(
-    {"category", "split", "grasp_mode", "place_mode", "n_samples", "shaped_reward", "max_actions"}
+    {"category", "split", "grasp_mode", "place_mode", "n_samples", "shaped_reward"} | MULTI_STEP_ENV_KEYS
 )
 
 
@@ -147,8 +151,9 @@ class TrainConfig:
             raise ConfigError(
                 f"invalid config `env`: unknown keys {sorted(unknown)}; known: {sorted(ENV_OVERRIDE_KEYS)}"
             )
-        if "max_actions" in self.env and not self.multi_step:
-            raise ConfigError("invalid config `env.max_actions`: only the multi-step environment has it")
+        for key in sorted(MULTI_STEP_ENV_KEYS & set(self.env)):
+            if not self.multi_step:
+                raise ConfigError(f"invalid config `env.{key}`: only the multi-step environment has it")
         if self.place_labels not in PLACE_LABELS:
             raise ConfigError(
                 f"invalid config `place_labels`: {self.place_labels!r}; want one of {PLACE_LABELS}"
@@ -441,5 +446,9 @@ def preset(name: str, env_id: str = "two-step-isolation", **changes: Any) -> Tra
         values.pop("hindsight_grasps", None)
         values.update(_MULTI_STEP.get(name, {}))
     values["env"] = {"category": category, **values.get("env", {})}
+    if env_id.startswith("multi-step"):
+        # Written out, not left to the env's defaults: a run's config.json then says which place
+        # checks it was trained under, and a run folder made under other checks is refused.
+        values["env"] = {**MULTI_STEP_CHECKS, **values["env"]}
     values.update(changes)
     return TrainConfig(**values)

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from pydesc.files import save_figure
+from pydesc.learn.config import MULTI_STEP_CHECKS
 from pydesc.reproduce.cells import evaluate_cells, write_json
 from pydesc.reproduce.paper import PAPER_REGRASP_MUG
 from pydesc.reproduce.training import ensure_trained
@@ -42,6 +43,8 @@ def reproduce_regrasp(
     t0 = time.perf_counter()
     out = Path(out_dir)
     run = ensure_trained("mug-regrasp", preset_name, runs_dir, seed=train_seed, progress=progress)
+    # Tested under the place checks it was trained under (the paper's, unless the preset says).
+    checks = {k: run.config.env[k] for k in MULTI_STEP_CHECKS if k in run.config.env}
     policies: list[Policy] = [QPolicy.from_weights(run.weights, "trained-regrasp"), UniformRandomPolicy()]
     cells = evaluate_cells(
         policies,
@@ -53,6 +56,7 @@ def reproduce_regrasp(
         category="mug",
         split="test",
         place_mode=place_mode,
+        **checks,
     )
     metrics = [json.loads(line) for line in (run.run_dir / "metrics.jsonl").read_text().splitlines() if line]
     plot_regrasp_curve(metrics, out / "regrasp_curve.png")
@@ -62,6 +66,7 @@ def reproduce_regrasp(
         "episodes": episodes,
         "seed": seed,
         "place_mode": place_mode,
+        "checks": checks,
         "paper": PAPER_REGRASP_MUG,
         "learned": asdict(learned),
         "random": asdict(random),
@@ -80,7 +85,9 @@ def reproduce_regrasp(
     ]
     lines = [
         f"Multi-step mugs in isolation, test objects, {episodes} greedy episodes, `{place_mode}` "
-        f"places, preset `{preset_name}`.",
+        f"places, preset `{preset_name}`; place checks: "
+        + ", ".join(f"`{k}={v}`" for k, v in checks.items())
+        + ".",
         "",
         header,
         "|---|---|---|---|---|",

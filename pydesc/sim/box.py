@@ -25,6 +25,15 @@ lowest point and the box floor top above 3 cm → ``"too high"``; else success (
 paper's shaping of :class:`~pydesc.sim.places.PlaceConfig`). A side-grasped upright object comes
 down lying and fails on the tilt or, lying across the box, on its walls.
 
+**Walls in the static check** (``BoxPlaceChecker(static_walls=...)``). With ``static_walls=False``
+(the paper's simulated check; the multi-step env's default, see
+:attr:`pydesc.envs.multi_step.MultiStepConfig.static_box_walls`) the static check sees only the
+floor plate: no ``"box/wall…"`` collisions and no ``"outside box"``. The authors' simulation judges
+a final place like a table place at the box spot (collision, tilt, gap; their ``GetPlaceQuality``)
+and the paper's text gives no box size. Walls make the task harder than the paper's: a top-grasped
+mug hangs off-centre by its radius under a hand at the box centre, and with walls 210 of the
+learned policy's 257 test failures were final places hitting them (``results/regrasp``).
+
 **Physics final-place check** (``mode="physics"``, ours, like :mod:`pydesc.sim.places`): the same
 hand-down rule, collision and release-gap checks (no tilt check at the release), then the object is
 released in a fresh SAPIEN scene holding the table, the other objects (asleep) and the five box parts
@@ -143,11 +152,19 @@ class BoxPlaceChecker:
     """``static`` final places into the box for the objects of one scene (see the module docstring)."""
 
     def __init__(
-        self, scene: SettledScene, box: BoxConfig | None = None, config: PlaceConfig | None = None
+        self,
+        scene: SettledScene,
+        box: BoxConfig | None = None,
+        config: PlaceConfig | None = None,
+        static_walls: bool = True,
     ) -> None:
         self.scene = scene
         self.box = BoxConfig() if box is None else box
         self.config = PlaceConfig() if config is None else config
+        self.static_walls = bool(static_walls)
+        """``static`` places: check the walls too (``"box/wall…"`` collisions, ``"outside box"``).
+        ``False`` is the paper's simulated check: the floor plate is the target surface and the
+        walls are not there (``physics`` places always release into the real box)."""
         self.collision: SceneCollision = scene_collision(scene, self.config.physics)
         self.parts = box_parts(self.box)
         self._part_objects = [
@@ -158,11 +175,12 @@ class BoxPlaceChecker:
         self._request = fcl.CollisionRequest()
         self._cache: dict[tuple[int, bytes, bytes, float | None, str], PlaceOutcome] = {}
 
-    def _box_hits(self, bodies: list[fcl.CollisionObject]) -> tuple[str, ...]:
+    def _box_hits(self, bodies: list[fcl.CollisionObject], walls: bool = True) -> tuple[str, ...]:
         return tuple(
             f"box/{part.name}"
             for part, obj in zip(self.parts, self._part_objects)
-            if any(fcl.collide(b, obj, self._request, fcl.CollisionResult()) > 0 for b in bodies)
+            if (walls or part.name == "floor")
+            and any(fcl.collide(b, obj, self._request, fcl.CollisionResult()) > 0 for b in bodies)
         )
 
     def outcome(
@@ -211,14 +229,15 @@ class BoxPlaceChecker:
             fcl.CollisionObject(fcl.Box(*(2.0 * b.half_extents)), fcl.Transform(*_split(T_wh @ b.T_hand_box)))
             for b in hand_boxes(cfg.hand, opening_m)
         ]
+        walls = mode == "physics" or self.static_walls
         collided = (
             self.collision.object_collisions(index, T).names()
-            + self._box_hits([body])
+            + self._box_hits([body], walls)
             + tuple(
                 f"hand/{n}"
                 for n in self.collision.hand_collisions(T_wh, cfg.hand, opening_m, exclude=index).names()
             )
-            + tuple(f"hand/{n}" for n in self._box_hits(hand_bodies))
+            + tuple(f"hand/{n}" for n in self._box_hits(hand_bodies, walls))
         )
         if gap <= 0.0 and "box/floor" not in collided:
             collided = collided + ("box/floor",)
@@ -228,7 +247,7 @@ class BoxPlaceChecker:
             return self._physics(index, T, gap)
         a = 0.5 * self.box.inner_m
         offset = np.abs(vertices[:, :2] - np.asarray(self.box.centre_xy_m))
-        if (offset > a).any():
+        if walls and (offset > a).any():
             return PlaceOutcome(False, "outside box", tilt, gap, 0.0, "static")
         if tilt > cfg.max_tilt_deg:
             return PlaceOutcome(False, "tilt", tilt, gap, 0.0, "static")

@@ -246,7 +246,7 @@ class PlaceOracle:
         self.collision = scene_collision(scene, config.physics)
         # The lowest point of a posed solid is a vertex of its convex hull: ~10× fewer vertices.
         self._hull_vertices = [m.vertices[ConvexHull(m.vertices).vertices] for m in scene.models]
-        self._cache: dict[tuple[int, bytes, bytes, float | None, str], PlaceOutcome] = {}
+        self._cache: dict[tuple[int, bytes, bytes, float | None, str, bool], PlaceOutcome] = {}
         self.hits = 0
         """Queries answered from the cache."""
         self.misses = 0
@@ -259,9 +259,14 @@ class PlaceOracle:
         T_world_hand: ArrayLike,
         mode: str = "static",
         opening_m: float | None = None,
+        upright: bool = True,
     ) -> PlaceOutcome:
         """Outcome of placing object ``held_index``, held at ``T_hand_object`` ``(4, 4)``, with the hand
-        at ``T_world_hand`` ``(4, 4)`` and its fingers ``opening_m`` apart (``None`` = fully open)."""
+        at ``T_world_hand`` ``(4, 4)`` and its fingers ``opening_m`` apart (``None`` = fully open).
+
+        ``upright=False`` drops the tilt check (``static``: at the release; ``physics``: "fell over"
+        after settling): a place then succeeds wherever the object comes to rest on the table, as
+        the paper's temporary places do (the multi-step task's regrasp places)."""
         check_mode(mode, PLACE_MODES)
         if not 0 <= int(held_index) < len(self.scene.models):
             raise ValueError(
@@ -269,16 +274,16 @@ class PlaceOracle:
             )
         T_ho = check_pose(T_hand_object, "T_hand_object")
         T_wh = check_pose(T_world_hand, "T_world_hand")
-        key = (int(held_index), T_ho.tobytes(), T_wh.tobytes(), opening_m, mode)
+        key = (int(held_index), T_ho.tobytes(), T_wh.tobytes(), opening_m, mode, bool(upright))
         cached = self._cache.get(key)
         if cached is not None:
             self.hits += 1
             return cached
         self.misses += 1
         if mode == "physics":
-            result = self._physics(int(held_index), T_ho, T_wh, opening_m)
+            result = self._physics(int(held_index), T_ho, T_wh, opening_m, bool(upright))
         else:
-            result = self._static(int(held_index), T_ho, T_wh, opening_m)
+            result = self._static(int(held_index), T_ho, T_wh, opening_m, bool(upright))
         self._cache[key] = result
         return result
 
@@ -302,20 +307,30 @@ class PlaceOracle:
         return 1.0 if success else 0.0
 
     def _static(
-        self, index: int, T_ho: NDArray[np.float64], T_wh: NDArray[np.float64], opening_m: float | None
+        self,
+        index: int,
+        T_ho: NDArray[np.float64],
+        T_wh: NDArray[np.float64],
+        opening_m: float | None,
+        upright: bool = True,
     ) -> PlaceOutcome:
         cfg = self.config
         tilt, gap, collided = self._release_checks(index, T_wh @ T_ho, T_wh, opening_m)
         if collided:
             return PlaceOutcome(False, "collision", tilt, gap, 0.0, "static", collided)
-        if tilt > cfg.max_tilt_deg:
+        if upright and tilt > cfg.max_tilt_deg:
             return PlaceOutcome(False, "tilt", tilt, gap, 0.0, "static")
         success = gap <= cfg.max_gap_m
         reason = "ok" if success else "too high"
         return PlaceOutcome(success, reason, tilt, gap, self._reward(success, gap), "static")
 
     def _physics(
-        self, index: int, T_ho: NDArray[np.float64], T_wh: NDArray[np.float64], opening_m: float | None
+        self,
+        index: int,
+        T_ho: NDArray[np.float64],
+        T_wh: NDArray[np.float64],
+        opening_m: float | None,
+        upright: bool = True,
     ) -> PlaceOutcome:
         cfg = self.config
         T = T_wh @ T_ho
@@ -336,7 +351,7 @@ class PlaceOracle:
         settled = after.T_world_object
         if not after.on_table:
             return PlaceOutcome(False, "off table", after.tilt_deg, gap, 0.0, "physics", (), settled)
-        if after.tilt_deg > cfg.max_tilt_deg:
+        if upright and after.tilt_deg > cfg.max_tilt_deg:
             return PlaceOutcome(False, "fell over", after.tilt_deg, gap, 0.0, "physics", (), settled)
         return PlaceOutcome(True, "ok", after.tilt_deg, gap, self._reward(True, gap), "physics", (), settled)
 
