@@ -181,3 +181,13 @@ def test_table1_keep_cells_carries_over_the_rows_not_produced_now(tmp_path):
     (tmp_path / "results" / "static" / "table1.json").write_text("{not json")
     with pytest.raises(ValueError, match="not valid JSON"):
         reproduce_table1(rows=["random"], keep_cells=True, **kwargs)
+
+
+def test_result_files_record_run_folders_relative_to_the_working_directory(tmp_path, monkeypatch):
+    from pydesc.reproduce.cells import shown_path
+
+    monkeypatch.chdir(tmp_path)
+    assert shown_path(tmp_path / "runs" / "reproduce" / "mug-isolation-s0") == "runs/reproduce/mug-isolation-s0"
+    assert shown_path("runs/x") == "runs/x"
+    outside = tmp_path.parent / "elsewhere"
+    assert shown_path(outside) == str(outside)

@@ -155,6 +155,17 @@ def evaluate_cells(
     return {p.name: cells[p.name] for p in policies}
 
 
+def shown_path(path: str | Path) -> str:
+    """``path`` as a result file records it: relative to the working directory when it lies
+    under it (``runs/reproduce/mug-isolation-s0``), so committed results do not carry the
+    absolute paths of the machine that made them; else as given."""
+    path = Path(path)
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
 def write_json(path: str | Path, data: Any) -> Path:
     return write_text_atomic(path, json.dumps(data, indent=1, default=repr) + "\n")
 

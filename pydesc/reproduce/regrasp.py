@@ -19,7 +19,7 @@ from typing import Any
 
 from pydesc.files import save_figure
 from pydesc.learn.config import MULTI_STEP_CHECKS
-from pydesc.reproduce.cells import evaluate_cells, write_json
+from pydesc.reproduce.cells import evaluate_cells, shown_path, write_json
 from pydesc.reproduce.paper import PAPER_REGRASP_MUG
 from pydesc.reproduce.training import ensure_trained
 
@@ -72,7 +72,7 @@ def reproduce_regrasp(
         "random": asdict(random),
         "train_seconds": run.train_seconds,
         "wall_clock_seconds": time.perf_counter() - t0,
-        "run_dir": str(run.run_dir),
+        "run_dir": shown_path(run.run_dir),
     }
     write_json(out / "regrasp.json", document)
     header = (

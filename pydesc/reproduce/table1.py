@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from pydesc.files import save_figure
-from pydesc.reproduce.cells import Cell, evaluate_cells, write_csv, write_json
+from pydesc.reproduce.cells import Cell, evaluate_cells, shown_path, write_csv, write_json
 from pydesc.reproduce.paper import PAPER_TABLE1, TABLE1_ROWS, TEST_SCENARIOS
 from pydesc.reproduce.training import TrainedRun, ensure_trained, find_trained
 
@@ -225,7 +225,7 @@ def reproduce_table1(
         "wall_clock_seconds": time.perf_counter() - t_start,
         "runs": earlier_runs
         | {
-            name: {"run_dir": str(r.run_dir), "train_seconds": r.train_seconds, "reused": r.reused}
+            name: {"run_dir": shown_path(r.run_dir), "train_seconds": r.train_seconds, "reused": r.reused}
             for name, r in runs.items()
         },
         "cells": cell_rows,
