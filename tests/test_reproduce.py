@@ -187,7 +187,8 @@ def test_result_files_record_run_folders_relative_to_the_working_directory(tmp_p
     from pydesc.reproduce.cells import shown_path
 
     monkeypatch.chdir(tmp_path)
-    assert shown_path(tmp_path / "runs" / "reproduce" / "mug-isolation-s0") == "runs/reproduce/mug-isolation-s0"
+    run = tmp_path / "runs" / "reproduce" / "mug-isolation-s0"
+    assert shown_path(run) == "runs/reproduce/mug-isolation-s0"
     assert shown_path("runs/x") == "runs/x"
     outside = tmp_path.parent / "elsewhere"
     assert shown_path(outside) == str(outside)
