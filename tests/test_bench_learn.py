@@ -36,6 +36,9 @@ def test_regrasp_feasibility_runs_on_one_small_scene(capsys):
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    module.main(["--scenes", "1", "--samples", "15"])
+    module.main(["--scenes", "1", "--samples", "15", "--checks", "paper,strict"])
     out = capsys.readouterr().out
-    assert "| 100 |" in out and "holding grasps have a good final place" in out
+    assert out.count("| 100 |") == 2 and out.count("holding grasps have a good final place") == 2
+    assert "**paper checks**" in out and "**strict checks**" in out
+    with pytest.raises(SystemExit):
+        module.main(["--checks", "lenient"])
