@@ -42,3 +42,20 @@ def test_regrasp_feasibility_runs_on_one_small_scene(capsys):
     assert "**paper checks**" in out and "**strict checks**" in out
     with pytest.raises(SystemExit):
         module.main(["--checks", "lenient"])
+
+
+def test_time_to_result_runs_with_a_tiny_budget(capsys, tmp_path, monkeypatch):
+    # The LV run: the evaluation must render the descriptors the run was trained with.
+    monkeypatch.setenv("PYDESC_CACHE_DIR", str(tmp_path / "cache"))
+    spec = importlib.util.spec_from_file_location("ttr", BENCH.parent / "time_to_result.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    argv = ["--run", "bottle-isolation-lv", "--preset", "tiny", "--episodes", "2"]
+    argv += ["--runs", str(tmp_path / "runs")]
+    rate = module.main([*argv, "--keep-cache"])
+    out = capsys.readouterr().out
+    assert 0.0 <= rate <= 1.0 and "training (bottle-isolation-lv, tiny)" in out and "target" in out
+    assert (tmp_path / "runs" / "bottle-isolation-lv-s0" / "weights.pt").is_file()
+    with pytest.raises(SystemExit):
+        module.main(["--run", "mug-regrasp"])
