@@ -17,11 +17,9 @@ from collections import Counter
 
 from pydesc.envs import make
 from pydesc.envs.multi_step import N_TEMPORARY
+from pydesc.learn.config import MULTI_STEP_CHECKS
 
-CHECKS = {
-    "paper": {"temporary_upright": False, "static_box_walls": False},
-    "strict": {"temporary_upright": True, "static_box_walls": True},
-}
+CHECKS = {"paper": MULTI_STEP_CHECKS, "strict": {k: True for k in MULTI_STEP_CHECKS}}
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -350,10 +350,6 @@ def _parser() -> _Parser:
     return p
 
 
-def _write_json(path: Path, text: str) -> None:
-    write_text_atomic(path, text)
-
-
 def plan_main(argv: Sequence[str] | None = None) -> int:
     """``pydesc plan CLOUD [CLOUD ...] --pose POSE [--pose ...] --weights W ...``; returns the exit
     code (0 ok, 1 no grasp candidate, 2 bad input with ``pydesc: error: ...`` on stderr)."""
@@ -388,7 +384,7 @@ def plan_main(argv: Sequence[str] | None = None) -> int:
     for w in caught:
         print(f"pydesc: warning: {w.message}", file=sys.stderr)
     if args.out:
-        _write_json(Path(args.out), text + "\n")
+        write_text_atomic(Path(args.out), text + "\n")
     else:
         print(text)
     if not result["grasps"]:

@@ -9,9 +9,9 @@ is a plain dict of tensors, numbers and strings read back with ``torch.load(weig
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 import torch
 
@@ -23,8 +23,6 @@ __all__ = [
     "CHECKPOINT_NAME",
     "CheckpointError",
     "RunError",
-    "atomic_write_bytes",
-    "atomic_write_text",
     "read_checkpoint",
     "start_run_folder",
     "write_round",
@@ -42,14 +40,6 @@ class CheckpointError(RunError):
     """A checkpoint that is missing, truncated, corrupt or from another run."""
 
 
-def atomic_write_bytes(path: Path, write: Callable[[IO[bytes]], Any]) -> None:
-    write_bytes_atomic(path, write)
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    write_text_atomic(path, text)
-
-
 def start_run_folder(run_dir: Path, config: TrainConfig) -> None:
     """Create ``run_dir`` with its ``config.json``; refuse a folder that already holds a run."""
     if (run_dir / CHECKPOINT_NAME).exists() or (run_dir / "metrics.jsonl").exists():
@@ -57,7 +47,7 @@ def start_run_folder(run_dir: Path, config: TrainConfig) -> None:
             f"run folder {run_dir} already holds a run; pass --resume to continue it or choose another folder"
         )
     run_dir.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(run_dir / "config.json", json.dumps(config.to_dict(), indent=2) + "\n")
+    write_text_atomic(run_dir / "config.json", json.dumps(config.to_dict(), indent=2) + "\n")
 
 
 def read_checkpoint(run_dir: Path, config: TrainConfig) -> dict[str, Any] | None:
@@ -97,8 +87,8 @@ def write_round(run_dir: Path, state: dict[str, Any], metrics: Sequence[dict[str
     """Checkpoint ``state`` (network, optimizer, replay, round, config), then rewrite
     ``metrics.jsonl`` from ``metrics`` and redraw ``learning_curve.png``."""
     ck = {"format": CHECKPOINT_FORMAT, **state, "metrics": json.dumps(list(metrics))}
-    atomic_write_bytes(run_dir / CHECKPOINT_NAME, lambda f: torch.save(ck, f))
-    atomic_write_text(run_dir / "metrics.jsonl", "".join(json.dumps(m) + "\n" for m in metrics))
+    write_bytes_atomic(run_dir / CHECKPOINT_NAME, lambda f: torch.save(ck, f))
+    write_text_atomic(run_dir / "metrics.jsonl", "".join(json.dumps(m) + "\n" for m in metrics))
     try:
         from pydesc.learn.curves import plot_learning_curve
 
