@@ -10,6 +10,8 @@ import json
 import sys
 from pathlib import Path
 
+from pydesc.files import write_text_atomic
+
 
 def _demo(args: argparse.Namespace) -> int:
     from pydesc.demo import run_demo, run_learning_demo
@@ -113,7 +115,7 @@ def _objects(args: argparse.Namespace) -> int:
         }
         for m in objects
     ]
-    (out / "objects.json").write_text(json.dumps(rows, indent=1))
+    write_text_atomic(out / "objects.json", json.dumps(rows, indent=1))
     picture = plot_objects(objects[: args.max_pictures], out / "objects.png")
     for r in rows:
         size = f"{r['height_m']:.3f} m  {r['volume_cm3']:8.1f} cm3  {r['mass_kg']:.3f} kg"

@@ -9,6 +9,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+from pydesc.files import write_text_atomic
+
 ENV_CHOICES = ["two-step-isolation", "two-step-clutter", "multi-step-isolation"]
 
 
@@ -138,7 +140,7 @@ def _report(result, args: argparse.Namespace) -> None:
         out = Path(args.out)
         out.parent.mkdir(parents=True, exist_ok=True)
         result.to_json(out)
-        out.with_suffix(".md").write_text(result.to_markdown() + "\n")
+        write_text_atomic(out.with_suffix(".md"), result.to_markdown() + "\n")
         print(f"results written to {out.resolve()}")
 
 

@@ -52,7 +52,11 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     elif args.result == "curves":
         seeds = [int(s) for s in _csv(args.seeds)]
         reproduce.reproduce_curves(
-            runs=_csv(args.curve_runs), seeds=seeds, out_dir=args.out or "results/curves", **common
+            runs=_csv(args.curve_runs),
+            seeds=seeds,
+            out_dir=args.out or "results/curves",
+            keep_curves=args.keep_curves,
+            **common,
         )
         print(f"learning curves written to {args.out or 'results/curves'}")
     else:
@@ -111,6 +115,11 @@ def add_reproduce(sub) -> None:
         "--keep-cells",
         action="store_true",
         help="table1: keep the existing table's cells of rows not produced now (same preset, seeds)",
+    )
+    p.add_argument(
+        "--keep-curves",
+        action="store_true",
+        help="curves: keep the existing figure's curves of runs not named now (same preset)",
     )
     p.add_argument("--jobs", type=int, default=1, help="table1: evaluation processes (default 1)")
     p.add_argument("--no-progress", action="store_true")

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from pydesc import geometry as g
+from pydesc.files import write_text_atomic
 from pydesc.objects.pools import load_pool
 from pydesc.plots import plot_depth_views, plot_descriptor, plot_grasps
 from pydesc.sim.pictures import plot_scene
@@ -74,10 +75,11 @@ def run_learning_demo(
     )
     t_eval = time.perf_counter() - t0 - t_train
     table = comparison.to_markdown()
-    (out / "results.md").write_text(
+    write_text_atomic(
+        out / "results.md",
         f"# pydesc demo: two-step isolation, bottles (train pool → test pool)\n\n{table}\n\n"
         f"Training: `{preset_name}` preset, {summary.rounds_done} rounds, {t_train / 60:.1f} min; "
-        f"evaluation: {episodes} greedy episodes per policy on the same test scenes, {t_eval / 60:.1f} min.\n"
+        f"evaluation: {episodes} greedy episodes per policy on the same test scenes, {t_eval / 60:.1f} min.\n",
     )
     shutil.copyfile(run / "learning_curve.png", out / "learning_curve.png")
     result = {
@@ -87,7 +89,7 @@ def run_learning_demo(
         "eval_minutes": t_eval / 60,
         "run": str(run),
     }
-    (out / "results.json").write_text(json.dumps(result, indent=2))
+    write_text_atomic(out / "results.json", json.dumps(result, indent=2))
     return result
 
 
@@ -141,5 +143,5 @@ def run_demo(out_dir: str | Path = "out/demo", n_samples: int | None = None, see
             "ms_candidates": round((t2 - t1) * 1e3, 2),
             "us_per_descriptor": round((t3 - t2) * 1e6 / max(len(cand), 1), 1),
         }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    write_text_atomic(out / "summary.json", json.dumps(summary, indent=2))
     return summary

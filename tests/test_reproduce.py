@@ -121,8 +121,66 @@ def test_regrasp_curves_and_extensions_write_their_files(tmp_path):
     curves = reproduce_curves(runs=["bottle-isolation"], seeds=[0, 1], out_dir=tmp_path / "curves", **common)
     probe = curves["curves"]["bottle-isolation"]["probe_success"]
     assert len(probe) == 2 and len(probe[0]) == 2  # 2 seeds × 2 rounds
-    for name in ("learning_curves.png", "learning_curves.json", "learning_curves.csv"):
+    for name in ("learning_curves.png", "learning_curves.json", "learning_curves.csv", "learning_curves.md"):
         assert (tmp_path / "curves" / name).is_file(), name
+    # keep_curves: a curve of a run not named now (here one written by an earlier call for a run
+    # whose folder is gone) is carried over unchanged; without it, it is dropped.
+    path = tmp_path / "curves" / "learning_curves.json"
+    earlier = json.loads(path.read_text())
+    old = {
+        "seeds": [0],
+        "train_seconds": [60.0],
+        "epsilon": [1.0, 0.5],
+        "probe_success": [[0.25, 0.75]],
+        "train_success": [[0.0, 0.5]],
+    }
+    earlier["curves"]["mug-clutter"] = old
+    path.write_text(json.dumps(earlier))
+    kept = reproduce_curves(
+        runs=["bottle-isolation"], seeds=[0], out_dir=tmp_path / "curves", keep_curves=True, **common
+    )
+    assert kept["curves"]["mug-clutter"] == old and kept["carried_over"] == ["mug-clutter"]
+    assert len(kept["curves"]["bottle-isolation"]["probe_success"]) == 1  # produced now, 1 seed
+    assert (
+        "| mug-clutter | 0 | 2 | 1.0 | 0.75 ± 0.00 (round 1) | 0.75 ± 0.00 | 0.50 |"
+        in (tmp_path / "curves" / "learning_curves.md").read_text()
+    )
+    csv_runs = {
+        line.split(",")[0]
+        for line in (tmp_path / "curves" / "learning_curves.csv").read_text().splitlines()[1:]
+    }
+    assert csv_runs == {"bottle-isolation", "mug-clutter"}
+    # The same through the command line (the tiny run is reused, not trained again).
+    cli = [
+        "reproduce",
+        "curves",
+        "--preset",
+        "tiny",
+        "--runs",
+        str(tmp_path / "runs"),
+        "--out",
+        str(tmp_path / "curves"),
+        "--seeds",
+        "0",
+        "--curve-runs",
+        "bottle-isolation",
+        "--keep-curves",
+        "--no-progress",
+    ]
+    assert main(cli) == 0
+    assert set(json.loads(path.read_text())["curves"]) == {"bottle-isolation", "mug-clutter"}
+    before = path.read_text()
+    with pytest.raises(ValueError, match="preset 'tiny'.*'laptop'"):
+        reproduce_curves(
+            runs=["bottle-isolation"],
+            seeds=[0],
+            out_dir=tmp_path / "curves",
+            keep_curves=True,
+            **(common | {"preset_name": "laptop"}),
+        )
+    assert path.read_text() == before  # refused before training or writing anything
+    fresh = reproduce_curves(runs=["bottle-isolation"], seeds=[0], out_dir=tmp_path / "curves", **common)
+    assert list(fresh["curves"]) == ["bottle-isolation"] and fresh["carried_over"] == []
     ext = reproduce_extensions(
         unseen_runs=["bottle-isolation"], episodes=2, out_dir=tmp_path / "ext", **common
     )

@@ -151,7 +151,7 @@ def evaluate_cells(
             if fingerprint is None:
                 stored.unlink(missing_ok=True)
             else:
-                stored.write_text(f"{fingerprint}\n")
+                write_text_atomic(stored, f"{fingerprint}\n")
     return {p.name: cells[p.name] for p in policies}
 
 

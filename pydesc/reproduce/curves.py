@@ -2,8 +2,11 @@
 
 Each standard run named in ``runs`` (default: bottles and mugs trained in isolation) is trained
 (or reused) once per seed; the greedy-probe success and the training-episode success of every
-round are averaged over the seeds. Written to ``<out_dir>/``: ``learning_curves.png``,
-``learning_curves.json`` (per seed and round) and ``learning_curves.csv`` (mean and std).
+round are averaged over the seeds. Written to ``<out_dir>/``: ``learning_curves.png`` (one row
+of panels per object category, like the paper's bottle and mug plots), ``learning_curves.md``
+(one line per run), ``learning_curves.json`` (per seed and round) and ``learning_curves.csv``
+(mean and std per round). ``keep_curves=True`` keeps the curves of runs not named now from the
+existing ``learning_curves.json``, so runs trained at different times end up in one figure.
 """
 
 from __future__ import annotations
@@ -16,11 +19,11 @@ from typing import Any
 
 import numpy as np
 
-from pydesc.files import save_figure
+from pydesc.files import save_figure, write_text_atomic
 from pydesc.reproduce.cells import write_csv, write_json
 from pydesc.reproduce.training import ensure_trained
 
-__all__ = ["plot_curves", "reproduce_curves"]
+__all__ = ["curves_markdown", "plot_curves", "reproduce_curves"]
 
 
 def reproduce_curves(
@@ -31,12 +34,15 @@ def reproduce_curves(
     runs_dir: str | Path = "runs/reproduce",
     out_dir: str | Path = "results/curves",
     progress: bool = True,
+    keep_curves: bool = False,
 ) -> dict[str, Any]:
     if not seeds:
         raise ValueError("invalid argument `seeds`: give at least one training seed")
+    out = Path(out_dir)
+    # Read (and validate) the earlier file before training anything, so a mismatch fails fast.
+    earlier = _earlier_curves(out / "learning_curves.json", preset_name) if keep_curves else {}
     t0 = time.perf_counter()
     curves: dict[str, Any] = {}
-    rows = []
     for name in runs:
         per_seed = {}
         seconds = []
@@ -46,35 +52,94 @@ def reproduce_curves(
             per_seed[seed] = [json.loads(line) for line in lines if line]
             seconds.append(run.train_seconds)
         n_rounds = min(len(m) for m in per_seed.values())
-        probe = np.array([[m[r]["probe_success"] for r in range(n_rounds)] for m in per_seed.values()])
-        train = np.array([[m[r]["train_success"] for r in range(n_rounds)] for m in per_seed.values()])
-        eps = [per_seed[seeds[0]][r]["epsilon"] for r in range(n_rounds)]
         curves[name] = {
             "seeds": list(seeds),
             "train_seconds": seconds,
-            "epsilon": eps,
-            "probe_success": probe.tolist(),
-            "train_success": train.tolist(),
+            "epsilon": [per_seed[seeds[0]][r]["epsilon"] for r in range(n_rounds)],
+            "probe_success": [[m[r]["probe_success"] for r in range(n_rounds)] for m in per_seed.values()],
+            "train_success": [[m[r]["train_success"] for r in range(n_rounds)] for m in per_seed.values()],
         }
-        for r in range(n_rounds):
+    kept = {k: v for k, v in earlier.get("curves", {}).items() if k not in curves}
+    document = {
+        "preset": preset_name,
+        "wall_clock_seconds": time.perf_counter() - t0,
+        "curves": kept | curves,
+        "carried_over": sorted(kept),
+    }
+    write_json(out / "learning_curves.json", document)
+    write_csv(out / "learning_curves.csv", _round_rows(document))
+    write_text_atomic(out / "learning_curves.md", curves_markdown(document) + "\n")
+    plot_curves(document, out / "learning_curves.png")
+    return document
+
+
+def _earlier_curves(path: Path, preset_name: str) -> dict[str, Any]:
+    """The ``learning_curves.json`` at ``path`` whose curves ``keep_curves`` may carry over: none
+    if it is missing, a ``ValueError`` if it is unreadable or made with another preset."""
+    if not path.is_file():
+        return {}
+    try:
+        earlier = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ValueError(
+            f"keep_curves: {path} is not valid JSON ({exc}); move it away to start anew"
+        ) from None
+    if earlier.get("preset") != preset_name:
+        raise ValueError(
+            f"keep_curves: {path} was made with preset {earlier.get('preset')!r}, this call has "
+            f"{preset_name!r}; its curves are not comparable (move it away, or match the preset)"
+        )
+    return earlier
+
+
+def _round_rows(document: dict[str, Any]) -> list[dict[str, Any]]:
+    rows = []
+    for name, c in document["curves"].items():
+        probe = np.asarray(c["probe_success"], float)
+        train = np.asarray(c["train_success"], float)
+        for r, eps in enumerate(c["epsilon"]):
             rows.append(
                 {
                     "run": name,
                     "round": r,
-                    "epsilon": eps[r],
-                    "seeds": len(seeds),
+                    "epsilon": eps,
+                    "seeds": len(c["seeds"]),
                     "probe_mean": float(probe[:, r].mean()),
                     "probe_std": float(probe[:, r].std()),
                     "train_mean": float(train[:, r].mean()),
                     "train_std": float(train[:, r].std()),
                 }
             )
-    out = Path(out_dir)
-    document = {"preset": preset_name, "wall_clock_seconds": time.perf_counter() - t0, "curves": curves}
-    write_json(out / "learning_curves.json", document)
-    write_csv(out / "learning_curves.csv", rows)
-    plot_curves(document, out / "learning_curves.png")
-    return document
+    return rows
+
+
+def curves_markdown(document: dict[str, Any]) -> str:
+    """One line per run: seeds, rounds, training minutes, best and last greedy probe (mean ± std)."""
+    lines = [
+        f"Learning curves, preset `{document['preset']}`: greedy probe success per round "
+        "(mean ± std over the seeds).",
+        "",
+        "| run | seeds | rounds | training (min, mean) | best probe | last probe "
+        "| last ε-greedy training success |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, c in document["curves"].items():
+        probe = np.asarray(c["probe_success"], float)
+        train = np.asarray(c["train_success"], float)
+        mean, std = probe.mean(0), probe.std(0)
+        best = int(mean.argmax())
+        lines.append(
+            f"| {name} | {', '.join(map(str, c['seeds']))} | {probe.shape[1]} | "
+            f"{np.mean(c['train_seconds']) / 60:.1f} | {mean[best]:.2f} ± {std[best]:.2f} (round {best}) | "
+            f"{mean[-1]:.2f} ± {std[-1]:.2f} | {train.mean(0)[-1]:.2f} |"
+        )
+    if document.get("carried_over"):
+        lines += ["", "Carried over from an earlier call: " + ", ".join(document["carried_over"]) + "."]
+    return "\n".join(lines)
+
+
+def _category(name: str) -> str:
+    return name.split("-", 1)[0]
 
 
 def plot_curves(document: dict[str, Any], path: str | Path) -> Path:
@@ -85,24 +150,35 @@ def plot_curves(document: dict[str, Any], path: str | Path) -> Path:
 
     path = Path(path)
     names = list(document["curves"])
-    fig, axes = plt.subplots(1, max(1, len(names)), figsize=(5.5 * max(1, len(names)), 3.8), squeeze=False)
-    for ax, name in zip(axes[0], names):
-        c = document["curves"][name]
-        for key, label in (
-            ("probe_success", "greedy probe"),
-            ("train_success", "training episodes (ε-greedy)"),
-        ):
-            a = np.asarray(c[key], float)
-            x = np.arange(a.shape[1])
-            mean, std = a.mean(0), a.std(0)
-            ax.plot(x, mean, "o-", ms=3, label=label)
-            ax.fill_between(x, mean - std, mean + std, alpha=0.2)
-        ax.plot(np.arange(len(c["epsilon"])), c["epsilon"], "--", color="gray", label="ε")
-        ax.set_ylim(-0.02, 1.02)
-        ax.set_xlabel("round")
-        ax.set_ylabel("success rate")
-        ax.set_title(f"{name} ({len(c['seeds'])} seed{'s' if len(c['seeds']) > 1 else ''}, mean ± std)")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="lower right")
+    # One row per category (bottles, mugs, ...) in order of first appearance.
+    categories = list(dict.fromkeys(_category(n) for n in names)) or [""]
+    grid = [[n for n in names if _category(n) == c] for c in categories]
+    n_cols = max(1, *(len(g) for g in grid))
+    fig, axes = plt.subplots(len(grid), n_cols, figsize=(5.0 * n_cols, 3.6 * len(grid)), squeeze=False)
+    for row, row_names in enumerate(grid):
+        for col in range(n_cols):
+            ax = axes[row][col]
+            if col >= len(row_names):
+                ax.set_axis_off()
+                continue
+            name = row_names[col]
+            c = document["curves"][name]
+            for key, label in (
+                ("probe_success", "greedy probe"),
+                ("train_success", "training episodes (ε-greedy)"),
+            ):
+                a = np.asarray(c[key], float)
+                x = np.arange(a.shape[1])
+                mean, std = a.mean(0), a.std(0)
+                ax.plot(x, mean, "o-", ms=3, label=label)
+                ax.fill_between(x, mean - std, mean + std, alpha=0.2)
+            ax.plot(np.arange(len(c["epsilon"])), c["epsilon"], "--", color="gray", label="ε")
+            ax.set_ylim(-0.02, 1.02)
+            ax.set_xlabel("round")
+            ax.set_ylabel("success rate")
+            n = len(c["seeds"])
+            ax.set_title(f"{name} ({n} seed{'s' if n > 1 else ''}, mean ± std)", fontsize=10)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     return save_figure(fig, path)

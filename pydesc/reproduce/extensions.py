@@ -19,6 +19,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
+from pydesc.files import write_text_atomic
 from pydesc.reproduce.cells import Cell, evaluate_cells, write_json
 from pydesc.reproduce.training import ensure_trained, run_spec
 
@@ -130,7 +131,7 @@ def reproduce_extensions(
             lines.append(f"| {name} | {run_spec(name).env_id} | {test.text()} | {unseen.text()} |")
     document["wall_clock_seconds"] = time.perf_counter() - t0
     write_json(out / "extensions.json", document)
-    (out / "extensions.md").write_text("\n".join(lines).rstrip() + "\n")
+    write_text_atomic(out / "extensions.md", "\n".join(lines).rstrip() + "\n")
     return document
 
 

@@ -17,7 +17,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from pydesc.files import save_figure
+from pydesc.files import save_figure, write_text_atomic
 from pydesc.learn.config import MULTI_STEP_CHECKS
 from pydesc.reproduce.cells import evaluate_cells, shown_path, write_json
 from pydesc.reproduce.paper import PAPER_REGRASP_MUG
@@ -101,7 +101,7 @@ def reproduce_regrasp(
         "",
         f"Trained policy by the number of temporary places it used (number → successes/episodes): {used}.",
     ]
-    (out / "regrasp.md").write_text("\n".join(lines) + "\n")
+    write_text_atomic(out / "regrasp.md", "\n".join(lines) + "\n")
     return document
 
 

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pydesc.files import save_figure
+from pydesc.files import save_figure, write_text_atomic
 from pydesc.reproduce.cells import Cell, evaluate_cells, shown_path, write_csv, write_json
 from pydesc.reproduce.paper import PAPER_TABLE1, TABLE1_ROWS, TEST_SCENARIOS
 from pydesc.reproduce.training import TrainedRun, ensure_trained, find_trained
@@ -240,7 +240,7 @@ def reproduce_table1(
             for d in cell_rows
         ],
     )
-    (out / "table1.md").write_text(table1_markdown(document) + "\n")
+    write_text_atomic(out / "table1.md", table1_markdown(document) + "\n")
     plot_table1(document, out / "table1.png")
     return document
 

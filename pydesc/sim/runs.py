@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from pydesc.files import write_text_atomic
 from pydesc.objects.model import ObjectModel
 from pydesc.sim.scenes import SceneConfig, SettledScene, make_clutter_scene, make_isolation_scene
 from pydesc.sim.sensing import SensedScene, SensingConfig, sense_scene
@@ -132,5 +133,5 @@ def run_scenes(
         if out is not None:
             category = scene.models[0].category
             plot_scene(scene, sensed, out / f"{kind}-{category}-{seed}.png")
-            (out / "scenes.json").write_text(json.dumps([r.summary() for r in records], indent=1))
+            write_text_atomic(out / "scenes.json", json.dumps([r.summary() for r in records], indent=1))
     return records
