@@ -79,7 +79,8 @@ def run_learning_demo(
         out / "results.md",
         f"# pydesc demo: two-step isolation, bottles (train pool → test pool)\n\n{table}\n\n"
         f"Training: `{preset_name}` preset, {summary.rounds_done} rounds, {t_train / 60:.1f} min; "
-        f"evaluation: {episodes} greedy episodes per policy on the same test scenes, {t_eval / 60:.1f} min.\n",
+        f"evaluation: {episodes} greedy episodes per policy on the same test scenes, "
+        f"{t_eval / 60:.1f} min.\n",
     )
     shutil.copyfile(run / "learning_curve.png", out / "learning_curve.png")
     result = {

@@ -59,3 +59,31 @@ def test_time_to_result_runs_with_a_tiny_budget(capsys, tmp_path, monkeypatch):
     assert (tmp_path / "runs" / "bottle-isolation-lv-s0" / "weights.pt").is_file()
     with pytest.raises(SystemExit):
         module.main(["--run", "mug-regrasp"])
+
+
+def test_network_health_reports_both_networks_of_a_run(capsys, tmp_path):
+    from pydesc.learn.config import preset
+    from pydesc.learn.sarsa import Trainer
+
+    config = preset(
+        "tiny",
+        rounds=1,
+        scenes_per_round=1,
+        episodes_per_scene=2,
+        sgd_steps=2,
+        probe_episodes=1,
+        export="best-probe",
+        env={"category": "bottle", "n_samples": 30},
+    )
+    Trainer(config, tmp_path / "run", progress=False).train()
+    spec = importlib.util.spec_from_file_location("health", BENCH.parent / "network_health.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    rows = module.main([str(tmp_path / "run")])
+    assert [r["network"] for r in rows] == ["latest", "best probe"] and rows[0]["round"] == 0
+    # One round: the best-probed network is the latest, measured on the same sample.
+    assert rows[0]["dead_units"] == rows[1]["dead_units"]
+    assert "| run | latest | 0 |" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        module.main([str(tmp_path)])  # not a run folder

@@ -115,6 +115,12 @@ def test_training_with_hindsight_labels_targets_the_best_place_and_resumes_exact
     resumed.train()
     a, b = trainer.net.state_dict(), resumed.net.state_dict()
     assert all(torch.equal(a[k], b[k]) for k in a)
+    # Every round records the network's health; a resumed run records the same numbers.
+    health = [row["network_health"] for row in trainer.metrics]
+    assert health == [row["network_health"] for row in resumed.metrics]
+    assert set(health[-1]["dead_units"]) == {"q.1", "q.3"}
+    assert all(0.0 <= f <= 1.0 for f in health[-1]["dead_units"].values())
+    assert health[-1]["feature_rms"]["image"] > 0 and health[-1]["q_std"] >= 0
 
 
 def test_hindsight_sgd_fits_the_place_labels(tmp_path):

@@ -78,6 +78,62 @@ def test_network_shapes_and_uint8_scaling():
     assert multi.state_image.conv1.weight.data_ptr() != multi.action_image.conv1.weight.data_ptr()
 
 
+@pytest.mark.parametrize("kind", ["two-step", "multi-step"])
+def test_network_health_finds_a_dead_head_layer(kind):
+    """A head whose first layer is pushed below zero for every input (what the collapsed
+    15-channel run's network looked like) is reported as 100 % dead with a constant output; a
+    freshly initialised network is not."""
+    from pydesc.learn.health import network_health
+
+    torch.manual_seed(0)
+    images = torch.rand(16, 12, 60, 60)
+    if kind == "two-step":
+        net = TwoStepQNet(12, 44).eval()
+        vectors = torch.eye(44)[torch.arange(16) % 44]
+
+        def forward():
+            return net(images, vectors)
+    else:
+        net = MultiStepQNet(12).eval()
+        s_vec, a_vec = torch.rand(16, 53), torch.rand(16, 51)
+
+        def forward():
+            return net(images, s_vec, images.flip(0), a_vec)
+
+    fresh = network_health(net, forward)
+    assert set(fresh["dead_units"]) == {"q.1", "q.3"}
+    assert fresh["dead_units"]["q.1"] < 1.0 and fresh["q_std"] > 0
+    assert all(v > 0 for v in fresh["feature_rms"].values())
+    assert all(v > 0 for v in fresh["feature_spread"].values())
+    with torch.no_grad():
+        net.q[0].bias.fill_(-1e4)
+    dead = network_health(net, forward)
+    assert dead["dead_units"]["q.1"] == 1.0 and dead["q_std"] < 1e-6  # constant up to rounding
+    assert dead["feature_rms"] == fresh["feature_rms"]  # the image branches are untouched
+    # The hooks are gone: a later pass records nothing and changes nothing.
+    assert not any(m._forward_hooks for m in net.modules())
+
+
+def test_training_warns_when_the_head_dies(tmp_path):
+    """The collapse the health metric was made for: a dead first head layer at the end of a
+    round's SGD is named in a warning (and in metrics.jsonl)."""
+    cfg = preset(
+        "tiny",
+        rounds=1,
+        scenes_per_round=1,
+        episodes_per_scene=2,
+        sgd_steps=1,
+        probe_episodes=1,
+        env={"category": "bottle", "n_samples": 30},
+    )
+    trainer = Trainer(cfg, tmp_path / "dead", progress=False)
+    with torch.no_grad():  # no gradient reaches a dead layer, so SGD cannot revive it
+        trainer.net.q[0].bias.fill_(-1e4)
+    with pytest.warns(RuntimeWarning, match="round 0: a layer of the Q-head is dead"):
+        trainer.train()
+    assert trainer.metrics[0]["network_health"]["dead_units"]["q.1"] == 1.0
+
+
 def test_epsilon_schedule_of_the_paper_presets():
     two = preset("paper")
     assert [two.epsilon(r) for r in (0, 1, 2)] == [1.0, 0.95, 0.9]
@@ -299,6 +355,9 @@ def test_multi_step_training_runs_and_its_labels_bootstrap_through_both_branches
     # A grasp's input has a zero state image before anything is held, the place after it the held one.
     first = m.order()[0]
     assert m.x_img[first, 0] == -1 and m.x_img[first, 1] >= 0
+    health = summary.metrics[0]["network_health"]
+    assert set(health["dead_units"]) == {"q.1", "q.3"}  # the head's ReLUs, one per layer
+    assert set(health["feature_rms"]) == {"state_image", "action_image"}
     labels = trainer.label()
     live = ~m.done[: len(m)]
     assert live.any() and np.all(np.isfinite(labels))

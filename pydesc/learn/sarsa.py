@@ -12,7 +12,8 @@ One round:
    chosen next) using the network *as it was before this round's SGD*, or ``r`` if terminal;
 4. **SGD**: ``sgd_steps`` steps of batch ``batch_size`` on the squared error, the learning rate
    reset at the round's start and halved every ``lr_halving_steps`` steps;
-5. a greedy **probe** on fixed training scenes, for the learning curve;
+5. the **health** of the network (dead head units, image-feature scale: :mod:`~.health`) on a
+   sample of the replay, and a greedy **probe** on fixed training scenes, for the learning curve;
 6. **checkpoint** atomically (network, optimizer, replay, metrics, round index), then rewrite
    ``metrics.jsonl`` and ``learning_curve.png``.
 
@@ -31,6 +32,7 @@ from __future__ import annotations
 import copy
 import json
 import time
+import warnings
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,6 +44,7 @@ from tqdm.auto import tqdm
 
 from pydesc.learn.config import ConfigError, TrainConfig
 from pydesc.learn.episodes import UnitResult, UnitSpec
+from pydesc.learn.health import HEALTH_SAMPLE, network_health
 from pydesc.learn.networks import MultiStepQNet, TwoStepQNet
 from pydesc.learn.policy import image_features, inference_copy
 from pydesc.learn.replay import NO_GROUP, AllPlacesMemory, ReplayMemory
@@ -266,6 +269,7 @@ class Trainer:
         t2 = time.perf_counter()
         losses = self.sgd(labels, np.random.default_rng([c.seed, 2, r]))
         t_sgd = time.perf_counter() - t2
+        health = self.health(np.random.default_rng([c.seed, 4, r]))
         t3 = time.perf_counter()
         probe = self._probe(rollouts, r)
         t_probe = time.perf_counter() - t3
@@ -289,6 +293,7 @@ class Trainer:
             "replay_mb": self.replay.nbytes / 2**20,
             "loss_first": float(np.mean(losses[: max(1, len(losses) // 10)])),
             "loss_last": float(np.mean(losses[-max(1, len(losses) // 10) :])),
+            "network_health": health,
             "seconds": {
                 "collect": t_collect,
                 "label": t_label,
@@ -299,9 +304,42 @@ class Trainer:
         }
         self.metrics.append(row)
         self._keep_if_best(row)
+        if health and max(health["dead_units"].values(), default=0.0) >= 1.0:
+            warnings.warn(
+                f"round {r}: a layer of the Q-head is dead (no unit positive on {HEALTH_SAMPLE} replay "
+                "entries), so the network outputs a constant and cannot learn on; the run has "
+                "collapsed (pydesc.learn.health). "
+                + (
+                    f"The best-probe export keeps round {self.best_round}."
+                    if c.export == "best-probe"
+                    else "Its last-round weights will be this collapsed network."
+                ),
+                RuntimeWarning,
+                stacklevel=2,
+            )
         self.round += 1
         self._checkpoint()
         return row
+
+    def health(self, rng: np.random.Generator) -> dict[str, Any]:
+        """:func:`~pydesc.learn.health.network_health` of the trained network on up to
+        ``HEALTH_SAMPLE`` replay entries (two-step all-places: each record's grasp and places)."""
+        m, net, dev = self.replay, self.net, self.device
+        n = len(m)
+        if not n:
+            return {}
+        idx = np.sort(rng.choice(n, size=min(n, HEALTH_SAMPLE), replace=False))
+        net.eval()
+        if isinstance(m, AllPlacesMemory):
+            assert isinstance(net, TwoStepQNet)
+            table = self._afterstate_table().to(dev)
+
+            def forward() -> torch.Tensor:
+                feats = net.image_features(torch.from_numpy(m.images.gather(m.image[idx])).to(dev))
+                return net.head(feats.repeat_interleave(len(table), 0), table.repeat(len(idx), 1))
+
+            return network_health(net, forward)
+        return network_health(net, lambda: self.q_batch(idx))
 
     def _keep_if_best(self, row: dict[str, Any]) -> None:
         """With ``export="best-probe"``, remember this round's network if its probe is the best
