@@ -140,6 +140,7 @@ def test_regrasp_curves_and_extensions_write_their_files(tmp_path):
         runs=["bottle-isolation"], seeds=[0], out_dir=tmp_path / "curves", keep_curves=True, **common
     )
     assert kept["curves"]["mug-clutter"] == old and kept["carried_over"] == ["mug-clutter"]
+    assert list(kept["curves"]) == ["bottle-isolation", "mug-clutter"]  # by category, then row
     assert len(kept["curves"]["bottle-isolation"]["probe_success"]) == 1  # produced now, 1 seed
     assert (
         "| mug-clutter | 0 | 2 | 1.0 | 0.75 ± 0.00 (round 1) | 0.75 ± 0.00 | 0.50 |"

@@ -21,6 +21,7 @@ import numpy as np
 
 from pydesc.files import save_figure, write_text_atomic
 from pydesc.reproduce.cells import write_csv, write_json
+from pydesc.reproduce.paper import TABLE1_ROWS
 from pydesc.reproduce.training import ensure_trained
 
 __all__ = ["curves_markdown", "plot_curves", "reproduce_curves"]
@@ -63,7 +64,7 @@ def reproduce_curves(
     document = {
         "preset": preset_name,
         "wall_clock_seconds": time.perf_counter() - t0,
-        "curves": kept | curves,
+        "curves": dict(sorted((kept | curves).items(), key=lambda item: _run_order(item[0]))),
         "carried_over": sorted(kept),
     }
     write_json(out / "learning_curves.json", document)
@@ -140,6 +141,13 @@ def curves_markdown(document: dict[str, Any]) -> str:
 
 def _category(name: str) -> str:
     return name.split("-", 1)[0]
+
+
+def _run_order(name: str) -> tuple[str, int, str]:
+    """Runs by category, then in Table 1's row order (isolation, clutter, isolation-lv, …), then
+    any other run name (``mug-regrasp``, ``mug-isolation-unknown``) alphabetically."""
+    category, _, row = name.partition("-")
+    return (category, TABLE1_ROWS.index(row) if row in TABLE1_ROWS else len(TABLE1_ROWS), row)
 
 
 def plot_curves(document: dict[str, Any], path: str | Path) -> Path:
