@@ -251,3 +251,19 @@ def test_result_files_record_run_folders_relative_to_the_working_directory(tmp_p
     assert shown_path("runs/x") == "runs/x"
     outside = tmp_path.parent / "elsewhere"
     assert shown_path(outside) == str(outside)
+
+
+def test_a_cell_counts_temporary_places_per_episode():
+    from pydesc.reproduce.cells import Cell
+
+    records = [
+        {"temporary_places": t, "success": s} for t, s in ((0, True), (1, False), (2, True), (1, True))
+    ]
+    summary = {"successes": 3, "episodes": 4, "rate": 0.75, "interval_95": [0.3, 0.95]}
+    cell = Cell.from_result_dict({"policy": "p", "env_id": "e", "summary": summary, "records": records})
+    assert cell.by_temporary_places == {"0": [1, 1], "1": [2, 1], "2": [1, 1]}
+    assert cell.mean_temporary_places == 1.0
+    d = cell.to_dict()
+    assert d["mean_temporary_places"] == 1.0 and d["by_temporary_places"] == cell.by_temporary_places
+    two_step = Cell.from_result_dict({"policy": "p", "env_id": "e", "summary": summary})
+    assert two_step.mean_temporary_places == 0.0

@@ -33,7 +33,16 @@ from pydesc.sim.places import PlaceOracle, free_table_spot, hand_clears_table, t
 from pydesc.sim.scenes import SettledScene, make_clutter_scene, make_isolation_scene
 from pydesc.sim.sensing import SensedScene, sense_scene
 
-__all__ = ["PLACE_SET_SIZE", "SceneData", "build_scene", "describe_grasps", "readonly", "resolve_pool"]
+__all__ = [
+    "PLACE_SET_SIZE",
+    "SceneData",
+    "build_scene",
+    "describe_grasps",
+    "grasp_afterstates",
+    "place_afterstates",
+    "readonly",
+    "resolve_pool",
+]
 
 PLACE_SET_SIZE = 42
 """Poses of the paper's two-step place set before the table filter (2 families × 21 heights)."""
@@ -88,6 +97,23 @@ def resolve_pool(
     if all(isinstance(m, ObjectModel) for m in items):
         return tuple(m for m in items if isinstance(m, ObjectModel))
     return tuple(pool_of_seeds(category, [int(s) for s in items if isinstance(s, int | np.integer)]))
+
+
+def grasp_afterstates(n: int) -> NDArray[np.float32]:
+    """``(n, 2 + PLACE_SET_SIZE)``: the two-step afterstate of a grasp, ``[1, 0, 0…]`` (holding,
+    nothing placed; the same for every grasp: its descriptor tells them apart)."""
+    after = np.zeros((n, 2 + PLACE_SET_SIZE), np.float32)
+    after[:, 0] = 1.0
+    return after
+
+
+def place_afterstates(place_ids: NDArray[np.int64]) -> NDArray[np.float32]:
+    """``(len(place_ids), 2 + PLACE_SET_SIZE)``: the two-step afterstate of each place,
+    ``[0, 1, one-hot(place id)]`` (placed, at the place's fixed slot in the place set)."""
+    after = np.zeros((len(place_ids), 2 + PLACE_SET_SIZE), np.float32)
+    after[:, 1] = 1.0
+    after[np.arange(len(place_ids)), 2 + np.asarray(place_ids)] = 1.0
+    return after
 
 
 def readonly(a: NDArray[Any]) -> NDArray[Any]:
@@ -158,12 +184,9 @@ def build_scene(
     if not keep.any():
         return None, "no place clears the table"
     place_ids = np.flatnonzero(keep).astype(np.int64)
-    onehots = np.zeros((len(place_ids), PLACE_SET_SIZE), np.float32)
-    onehots[np.arange(len(place_ids)), place_ids] = 1.0
-    place_after = np.zeros((len(place_ids), 2 + PLACE_SET_SIZE), np.float32)
-    place_after[:, 1], place_after[:, 2:] = 1.0, onehots
-    grasp_after = np.zeros((len(candidates), 2 + PLACE_SET_SIZE), np.float32)
-    grasp_after[:, 0] = 1.0
+    place_after = place_afterstates(place_ids)
+    onehots = np.ascontiguousarray(place_after[:, 2:])
+    grasp_after = grasp_afterstates(len(candidates))
     place_config = replace(config.place, shaped_reward=config.shaped_reward)
     return (
         SceneData(

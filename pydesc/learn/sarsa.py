@@ -428,13 +428,11 @@ class Trainer:
 
     def _afterstate_table(self) -> torch.Tensor:
         """``(1 + P, 44)``: the grasp afterstate ``[1, 0, 0…]`` then place ``k``'s ``[0, 1, e_k]``."""
+        from pydesc.envs.scenes import grasp_afterstates, place_afterstates
+
         assert isinstance(self.replay, AllPlacesMemory)
-        n_places = self.replay.n_places
-        table = torch.zeros((1 + n_places, 2 + n_places))
-        table[0, 0] = 1.0
-        table[1:, 1] = 1.0
-        table[1:, 2:] = torch.eye(n_places)
-        return table
+        places = np.arange(self.replay.n_places)
+        return torch.from_numpy(np.concatenate([grasp_afterstates(1), place_afterstates(places)]))
 
     def _label_all_places(self, memory: AllPlacesMemory) -> np.ndarray:
         """Grasp targets: ``γ·`` the observed reward of the place that the network as it was before

@@ -16,7 +16,7 @@ import io
 import json
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -39,7 +39,6 @@ class Cell:
     interval: tuple[float, float]
     failures: dict[str, int]
     no_grasp_found_scenes: int
-    mean_temporary_places: float
     seconds: float
     """Wall-clock of the evaluation that produced it (0 when only read back)."""
     by_temporary_places: dict[str, list[int]] = field(default_factory=dict)
@@ -49,7 +48,6 @@ class Cell:
     def from_result_dict(cls, d: dict[str, Any], seconds: float = 0.0) -> Cell:
         s = d["summary"]
         records = d.get("records", [])
-        temporary = [r.get("temporary_places", 0) for r in records]
         return cls(
             d["policy"],
             d["env_id"],
@@ -59,10 +57,20 @@ class Cell:
             (float(s["interval_95"][0]), float(s["interval_95"][1])),
             {k: int(v) for k, v in d.get("failures", {}).items()},
             int(s.get("no_grasp_found_scenes", 0)),
-            sum(temporary) / len(temporary) if temporary else 0.0,
             seconds,
             _by_temporary_places(records),
         )
+
+    @property
+    def mean_temporary_places(self) -> float:
+        """Temporary places per episode (0 for two-step cells)."""
+        n = sum(episodes for episodes, _ in self.by_temporary_places.values())
+        used = sum(int(k) * episodes for k, (episodes, _) in self.by_temporary_places.items())
+        return used / n if n else 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields and ``mean_temporary_places``, for the results JSON."""
+        return asdict(self) | {"mean_temporary_places": self.mean_temporary_places}
 
     def text(self) -> str:
         """``0.84 [0.80, 0.88]``."""

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -101,8 +100,8 @@ def reproduce_extensions(
         c12 = _pool_cell("mug-isolation", twelve.weights, out, unseen=False, **common)  # type: ignore[arg-type]
         c15 = _pool_cell("mug-isolation-unknown", fifteen.weights, out, unseen=False, **common)  # type: ignore[arg-type]
         document["channels"] = {
-            "12": asdict(c12),
-            "15": asdict(c15),
+            "12": c12.to_dict(),
+            "15": c15.to_dict(),
             "train_seconds": {"12": twelve.train_seconds, "15": fifteen.train_seconds},
         }
         lines += [
@@ -127,7 +126,7 @@ def reproduce_extensions(
             run = ensure_trained(name, preset_name, runs_dir, seed=train_seed, progress=progress)
             test = _pool_cell(name, run.weights, out, unseen=False, **common)  # type: ignore[arg-type]
             unseen = _pool_cell(name, run.weights, out, unseen=True, **common)  # type: ignore[arg-type]
-            document["unseen"][name] = {"test": asdict(test), "unseen": asdict(unseen)}
+            document["unseen"][name] = {"test": test.to_dict(), "unseen": unseen.to_dict()}
             lines.append(f"| {name} | {run_spec(name).env_id} | {test.text()} | {unseen.text()} |")
     document["wall_clock_seconds"] = time.perf_counter() - t0
     write_json(out / "extensions.json", document)

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -68,8 +67,8 @@ def reproduce_regrasp(
         "place_mode": place_mode,
         "checks": checks,
         "paper": PAPER_REGRASP_MUG,
-        "learned": asdict(learned),
-        "random": asdict(random),
+        "learned": learned.to_dict(),
+        "random": random.to_dict(),
         "train_seconds": run.train_seconds,
         "wall_clock_seconds": time.perf_counter() - t0,
         "run_dir": shown_path(run.run_dir),
