@@ -171,7 +171,7 @@ def test_regrasp_curves_and_extensions_write_their_files(tmp_path):
     assert main(cli) == 0
     assert set(json.loads(path.read_text())["curves"]) == {"bottle-isolation", "mug-clutter"}
     before = path.read_text()
-    with pytest.raises(ValueError, match="preset 'tiny'.*'laptop'"):
+    with pytest.raises(ValueError, match="preset = 'tiny', this call has 'laptop'"):
         reproduce_curves(
             runs=["bottle-isolation"],
             seeds=[0],

@@ -178,6 +178,25 @@ def write_json(path: str | Path, data: Any) -> Path:
     return write_text_atomic(path, json.dumps(data, indent=1, default=repr) + "\n")
 
 
+def read_earlier(path: Path, wanted: dict[str, Any], option: str) -> dict[str, Any]:
+    """The results JSON at ``path`` that ``option`` (``keep_cells``, ``keep_curves``) may carry
+    entries over from: ``{}`` if it is missing, a ``ValueError`` if it is not valid JSON or was
+    made with a setting other than ``wanted`` (naming the setting)."""
+    if not path.is_file():
+        return {}
+    try:
+        earlier = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{option}: {path} is not valid JSON ({exc}); move it away to start anew") from None
+    for key, value in wanted.items():
+        if earlier.get(key) != value:
+            raise ValueError(
+                f"{option}: {path} was made with {key} = {earlier.get(key)!r}, this call has "
+                f"{value!r}; its results are not comparable (move it away, or match the setting)"
+            )
+    return earlier
+
+
 def write_csv(path: str | Path, rows: Sequence[dict[str, Any]]) -> Path:
     text = io.StringIO(newline="")
     writer = csv.DictWriter(text, fieldnames=list(rows[0]) if rows else [])

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from pydesc.files import save_figure, write_text_atomic
-from pydesc.reproduce.cells import write_csv, write_json
+from pydesc.reproduce.cells import read_earlier, write_csv, write_json
 from pydesc.reproduce.paper import TABLE1_ROWS
 from pydesc.reproduce.training import ensure_trained
 
@@ -41,7 +41,11 @@ def reproduce_curves(
         raise ValueError("invalid argument `seeds`: give at least one training seed")
     out = Path(out_dir)
     # Read (and validate) the earlier file before training anything, so a mismatch fails fast.
-    earlier = _earlier_curves(out / "learning_curves.json", preset_name) if keep_curves else {}
+    earlier = (
+        read_earlier(out / "learning_curves.json", {"preset": preset_name}, "keep_curves")
+        if keep_curves
+        else {}
+    )
     t0 = time.perf_counter()
     curves: dict[str, Any] = {}
     for name in runs:
@@ -72,25 +76,6 @@ def reproduce_curves(
     write_text_atomic(out / "learning_curves.md", curves_markdown(document) + "\n")
     plot_curves(document, out / "learning_curves.png")
     return document
-
-
-def _earlier_curves(path: Path, preset_name: str) -> dict[str, Any]:
-    """The ``learning_curves.json`` at ``path`` whose curves ``keep_curves`` may carry over: none
-    if it is missing, a ``ValueError`` if it is unreadable or made with another preset."""
-    if not path.is_file():
-        return {}
-    try:
-        earlier = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise ValueError(
-            f"keep_curves: {path} is not valid JSON ({exc}); move it away to start anew"
-        ) from None
-    if earlier.get("preset") != preset_name:
-        raise ValueError(
-            f"keep_curves: {path} was made with preset {earlier.get('preset')!r}, this call has "
-            f"{preset_name!r}; its curves are not comparable (move it away, or match the preset)"
-        )
-    return earlier
 
 
 def _round_rows(document: dict[str, Any]) -> list[dict[str, Any]]:

@@ -25,7 +25,14 @@ from pathlib import Path
 from typing import Any
 
 from pydesc.files import save_figure, write_text_atomic
-from pydesc.reproduce.cells import Cell, evaluate_cells, shown_path, write_csv, write_json
+from pydesc.reproduce.cells import (
+    Cell,
+    evaluate_cells,
+    read_earlier,
+    shown_path,
+    write_csv,
+    write_json,
+)
 from pydesc.reproduce.paper import PAPER_TABLE1, TABLE1_ROWS, TEST_SCENARIOS
 from pydesc.reproduce.training import TrainedRun, ensure_trained, find_trained
 
@@ -203,9 +210,14 @@ def reproduce_table1(
     carried: list[dict[str, Any]] = []
     earlier_runs: dict[str, Any] = {}
     if keep_cells:
-        earlier = _earlier_table(
-            out / "table1.json", preset_name, episodes, seed, train_seed, train_place_mode
-        )
+        wanted = {
+            "preset": preset_name,
+            "episodes": episodes,
+            "seed": seed,
+            "train_seed": train_seed,
+            "train_place_mode": train_place_mode,
+        }
+        earlier = read_earlier(out / "table1.json", wanted, "keep_cells")
         produced = set(cells)
         carried = [
             d for d in earlier.get("cells", []) if (d["category"], d["row"], d["test"]) not in produced
@@ -243,37 +255,6 @@ def reproduce_table1(
     write_text_atomic(out / "table1.md", table1_markdown(document) + "\n")
     plot_table1(document, out / "table1.png")
     return document
-
-
-def _earlier_table(
-    path: Path, preset_name: str, episodes: int, seed: int, train_seed: int, train_place_mode: str
-) -> dict[str, Any]:
-    """The ``table1.json`` at ``path`` whose cells ``keep_cells`` may carry over: none if it is
-    missing, a ``ValueError`` naming the field if it was made with other settings."""
-    import json
-
-    if not path.is_file():
-        return {}
-    try:
-        earlier = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise ValueError(
-            f"keep_cells: {path} is not valid JSON ({exc}); move it away to start anew"
-        ) from None
-    wanted = {
-        "preset": preset_name,
-        "episodes": episodes,
-        "seed": seed,
-        "train_seed": train_seed,
-        "train_place_mode": train_place_mode,
-    }
-    for key, value in wanted.items():
-        if earlier.get(key) != value:
-            raise ValueError(
-                f"keep_cells: {path} was made with {key} = {earlier.get(key)!r}, this call has "
-                f"{value!r}; its cells are not comparable (move it away, or match the setting)"
-            )
-    return earlier
 
 
 def _verdict(rate: float, lo: float, hi: float, paper: float) -> str:
