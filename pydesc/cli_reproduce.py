@@ -45,7 +45,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             episodes=args.episodes,
             seed=args.seed,
             train_seed=args.train_seed,
-            out_dir=args.out or "results/regrasp",
+            out_dir=args.out or f"results/{args.regrasp_run.removeprefix('mug-')}",
+            run_name=args.regrasp_run,
             **common,
         )
         print(f"regrasp: {doc['learned']['successes']}/{doc['learned']['episodes']} (paper {doc['paper']})")
@@ -98,6 +99,11 @@ def add_reproduce(sub) -> None:
     p.add_argument("--categories", default="bottle,mug", help="table1: categories (default bottle,mug)")
     p.add_argument("--rows", default=",".join(TABLE1_ROWS), help="table1: rows to produce (default all)")
     p.add_argument("--place-mode", default="static", help="table1: static, physics or static,physics")
+    p.add_argument(
+        "--regrasp-run",
+        default="mug-regrasp",
+        help="regrasp: the run (default mug-regrasp; mug-regrasp-lv = LV descriptor, results/regrasp-lv)",
+    )
     p.add_argument("--seeds", default="0,1,2", help="curves: training seeds (default 0,1,2)")
     p.add_argument("--curve-runs", default="bottle-isolation,mug-isolation", help="curves: standard runs")
     p.add_argument(

@@ -253,6 +253,23 @@ def test_result_files_record_run_folders_relative_to_the_working_directory(tmp_p
     assert shown_path(outside) == str(outside)
 
 
+def test_regrasp_with_the_lv_descriptor_trains_and_tests_on_lv_descriptors(tmp_path):
+    from pydesc.reproduce import reproduce_regrasp
+
+    common = dict(preset_name="tiny", runs_dir=tmp_path / "runs", progress=False)
+    doc = reproduce_regrasp(episodes=2, out_dir=tmp_path / "regrasp-lv", run_name="mug-regrasp-lv", **common)
+    assert doc["run"] == "mug-regrasp-lv" and doc["descriptor_volume"] == "large"
+    assert (
+        json.loads((tmp_path / "runs" / "mug-regrasp-lv-s0" / "config.json").read_text())["descriptor_volume"]
+        == "large"
+    )
+    record = json.loads((tmp_path / "regrasp-lv" / "episodes" / "trained-regrasp.json").read_text())
+    assert "volume='large'" in record["env_overrides"]["descriptor"]  # the env rendered LV descriptors
+    assert "large descriptor volume" in (tmp_path / "regrasp-lv" / "regrasp.md").read_text()
+    with pytest.raises(ValueError, match="not a multi-step mug run"):
+        reproduce_regrasp(run_name="mug-isolation-lv", **common)
+
+
 def test_a_cell_counts_temporary_places_per_episode():
     from pydesc.reproduce.cells import Cell
 

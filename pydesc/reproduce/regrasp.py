@@ -1,7 +1,8 @@
 """The multi-step (regrasp) result: mugs in isolation, final place upright into the box.
 
 Trains (or reuses) the standard run ``mug-regrasp`` (the multi-step environment with the paper's
-Sarsa, :mod:`pydesc.reproduce.training`), evaluates it greedily on ``episodes`` test scenes, and
+Sarsa, :mod:`pydesc.reproduce.training`; ``run_name="mug-regrasp-lv"`` for the same with the LV
+descriptor volume, ours), evaluates it greedily on ``episodes`` test scenes, and
 draws its learning curve like the paper's right-hand plot: per round, the fraction of training
 episodes that ended in a successful final place and the non-goal (temporary) places per episode.
 
@@ -20,7 +21,7 @@ from pydesc.files import save_figure, write_text_atomic
 from pydesc.learn.config import MULTI_STEP_CHECKS
 from pydesc.reproduce.cells import evaluate_cells, shown_path, write_json
 from pydesc.reproduce.paper import PAPER_REGRASP_MUG
-from pydesc.reproduce.training import ensure_trained
+from pydesc.reproduce.training import ensure_trained, run_spec
 
 __all__ = ["plot_regrasp_curve", "reproduce_regrasp"]
 
@@ -35,15 +36,24 @@ def reproduce_regrasp(
     runs_dir: str | Path = "runs/reproduce",
     out_dir: str | Path = "results/regrasp",
     progress: bool = True,
+    run_name: str = "mug-regrasp",
 ) -> dict[str, Any]:
+    from pydesc.geometry import DescriptorConfig
     from pydesc.learn.policy import QPolicy
     from pydesc.policies import Policy, UniformRandomPolicy
 
+    spec = run_spec(run_name)
+    if spec.env_id != "multi-step-isolation" or spec.category != "mug":
+        raise ValueError(f"invalid argument `run_name`: {run_name!r} is not a multi-step mug run")
     t0 = time.perf_counter()
     out = Path(out_dir)
-    run = ensure_trained("mug-regrasp", preset_name, runs_dir, seed=train_seed, progress=progress)
+    run = ensure_trained(run_name, preset_name, runs_dir, seed=train_seed, progress=progress)
     # Tested under the place checks it was trained under (the paper's, unless the preset says).
     checks = {k: run.config.env[k] for k in MULTI_STEP_CHECKS if k in run.config.env}
+    # ... and with the descriptors it was trained on (given only when not the default, so the
+    # standard run's saved episodes stay valid).
+    descriptor = DescriptorConfig(volume=spec.descriptor_volume, unknown_space=spec.unknown_space)  # type: ignore[arg-type]
+    overrides: dict[str, Any] = {} if descriptor == DescriptorConfig() else {"descriptor": descriptor}
     policies: list[Policy] = [QPolicy.from_weights(run.weights, "trained-regrasp"), UniformRandomPolicy()]
     cells = evaluate_cells(
         policies,
@@ -56,6 +66,7 @@ def reproduce_regrasp(
         split="test",
         place_mode=place_mode,
         **checks,
+        **overrides,
     )
     metrics = [json.loads(line) for line in (run.run_dir / "metrics.jsonl").read_text().splitlines() if line]
     plot_regrasp_curve(metrics, out / "regrasp_curve.png")
@@ -71,6 +82,8 @@ def reproduce_regrasp(
         "random": random.to_dict(),
         "train_seconds": run.train_seconds,
         "wall_clock_seconds": time.perf_counter() - t0,
+        "run": run_name,
+        "descriptor_volume": spec.descriptor_volume,
         "run_dir": shown_path(run.run_dir),
     }
     write_json(out / "regrasp.json", document)
@@ -83,10 +96,9 @@ def reproduce_regrasp(
         ("random", random, "—"),
     ]
     lines = [
-        f"Multi-step mugs in isolation, test objects, {episodes} greedy episodes, `{place_mode}` "
-        f"places, preset `{preset_name}`; place checks: "
-        + ", ".join(f"`{k}={v}`" for k, v in checks.items())
-        + ".",
+        f"Multi-step mugs in isolation (run `{run_name}`, {spec.descriptor_volume} descriptor volume), "
+        f"test objects, {episodes} greedy episodes, `{place_mode}` places, preset `{preset_name}`; "
+        "place checks: " + ", ".join(f"`{k}={v}`" for k, v in checks.items()) + ".",
         "",
         header,
         "|---|---|---|---|---|",

@@ -49,6 +49,7 @@ RUN_VARIANTS: dict[str, tuple[str, str, bool]] = {
     "clutter-lv": ("two-step-clutter", "large", False),
     "isolation-unknown": ("two-step-isolation", "standard", True),
     "regrasp": ("multi-step-isolation", "standard", False),
+    "regrasp-lv": ("multi-step-isolation", "large", False),
 }
 
 
