@@ -105,7 +105,7 @@ def curves_markdown(document: dict[str, Any]) -> str:
         f"Learning curves, preset `{document['preset']}`: greedy probe success per round "
         "(mean ± std over the seeds).",
         "",
-        "| run | seeds | rounds | training (min, mean) | best probe | last probe "
+        "| run | seeds | rounds | training (min, mean) | best probe (first round with it) | last probe "
         "| last ε-greedy training success |",
         "|---|---|---|---|---|---|---|",
     ]
