@@ -274,6 +274,7 @@ def test_int8_round_trip_is_within_half_a_step_and_fits_the_shipping_bound(tmp_p
 def test_shipped_weights_load_by_name_and_evaluate(capsys):
     from pydesc.cli import main
     from pydesc.learn.weights import shipped_weights
+    from pydesc.reproduce.training import run_spec
 
     shipped = shipped_weights()
     standard = {"bottle-isolation", "bottle-clutter", "mug-isolation", "mug-clutter", "mug-regrasp"}
@@ -281,12 +282,13 @@ def test_shipped_weights_load_by_name_and_evaluate(capsys):
     for name, path in shipped.items():
         net, meta = load_weights(name)
         assert isinstance(net, TwoStepQNet | MultiStepQNet)
-        category, _, variant = name.partition("-")
-        assert meta.category == category
-        assert meta.kind == ("multi-step" if variant == "regrasp" else "two-step")
-        assert meta.scenario == {"regrasp": "multi-step-isolation"}.get(variant, f"two-step-{variant}")
+        spec = run_spec(name)  # every shipped file is a standard run's
+        assert meta.category == spec.category
+        assert meta.kind == ("multi-step" if spec.env_id.startswith("multi-step") else "two-step")
+        assert meta.scenario == spec.env_id
+        assert meta.descriptor.volume == spec.descriptor_volume  # LV weights say so
         assert path.stat().st_size < 8 * 2**20  # fp16 (int8 for multi-step): small enough to ship
-        assert meta.provenance["config"]["env"]["category"] == category
+        assert meta.provenance["config"]["env"]["category"] == spec.category
         # Each evaluates in its own scenario by name alone.
         assert main(["eval", "--weights", name, "--episodes", "1", "--no-progress"]) == 0
         assert "success" in capsys.readouterr().out
