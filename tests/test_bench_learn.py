@@ -4,6 +4,7 @@ reports a rate; the timings themselves are for BENCHMARKS.md, not for tests."""
 from __future__ import annotations
 
 import importlib.util
+import json
 from pathlib import Path
 
 import pytest
@@ -87,3 +88,39 @@ def test_network_health_reports_both_networks_of_a_run(capsys, tmp_path):
     assert "| run | latest | 0 |" in capsys.readouterr().out
     with pytest.raises(SystemExit):
         module.main([str(tmp_path)])  # not a run folder
+
+
+def test_regrasp_choices_reads_final_heights_and_faces(tmp_path, capsys):
+    spec = importlib.util.spec_from_file_location("choices", BENCH.parent / "regrasp_choices.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+
+    def record(actions, kinds, success, outcome, face, temporary=0):
+        return {
+            "actions": actions,
+            "action_kinds": kinds,
+            "n_places": 48,
+            "success": success,
+            "outcome": outcome,
+            "resting_face": face,
+            "temporary_places": temporary,
+        }
+
+    records = [
+        record([3, 37], ["grasp", "final place"], True, "ok", "upright"),  # slot 37 - 32 = 5: 10 cm
+        record([3, 32], ["grasp", "final place"], False, "missed box", "upright"),  # slot 0: 5 cm
+        record(
+            [1, 4, 2, 47], ["grasp", "temporary place", "grasp", "final place"], True, "ok", "upside_down", 1
+        ),  # slot 15: 20 cm
+        record([1, 4], ["grasp", "temporary place"], False, "bad temporary place", "upside_down"),
+    ]
+    path = tmp_path / "trained-regrasp.json"
+    path.write_text(json.dumps({"records": records}))
+    (c,) = module.main([str(path)])
+    assert c["final_height_cm"] == {5: [1, 0], 10: [1, 1], 20: [1, 1]}
+    assert c["by_face"] == {"upright": [2, 1], "upside_down": [2, 1]}
+    assert c["temporary_places"] == {0: 3, 1: 1} and c["outcomes"]["bad temporary place"] == 1
+    assert "10 → 1, 1" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        module.main([str(tmp_path / "missing.json")])
