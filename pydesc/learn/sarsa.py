@@ -333,12 +333,7 @@ class Trainer:
         if isinstance(m, AllPlacesMemory):
             assert isinstance(net, TwoStepQNet)
             table = self._afterstate_table().to(dev)
-
-            def forward() -> torch.Tensor:
-                feats = net.image_features(torch.from_numpy(m.images.gather(m.image[idx])).to(dev))
-                return net.head(feats.repeat_interleave(len(table), 0), table.repeat(len(idx), 1))
-
-            return network_health(net, forward)
+            return network_health(net, lambda: self._all_places_q(idx, table))
         return network_health(net, lambda: self.q_batch(idx))
 
     def _keep_if_best(self, row: dict[str, Any]) -> None:
@@ -468,14 +463,12 @@ class Trainer:
     def _sgd_all_places(self, labels: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Each step: ``batch_size`` grasp records, one image-branch pass each, the head on the
         grasp afterstate and all places; loss = grasp error² + mean place error² over valid places."""
-        m, net, dev = self.replay, self.net, self.device
-        assert isinstance(m, AllPlacesMemory) and isinstance(net, TwoStepQNet)
+        m, dev = self.replay, self.device
+        assert isinstance(m, AllPlacesMemory)
         table = self._afterstate_table().to(dev)
-        k = len(table)
 
         def loss_of(idx: np.ndarray) -> torch.Tensor:
-            feats = net.image_features(torch.from_numpy(m.images.gather(m.image[idx])).to(dev))
-            q = net.head(feats.repeat_interleave(k, 0), table.repeat(len(idx), 1)).view(len(idx), k)
+            q = self._all_places_q(idx, table)
             y_grasp = torch.from_numpy(labels[idx]).to(dev)
             y_place = torch.from_numpy(m.place_reward[idx]).to(dev)
             valid = torch.from_numpy(m.valid[idx]).to(dev).float()
@@ -483,6 +476,15 @@ class Trainer:
             return torch.mean((q[:, 0] - y_grasp) ** 2 + place_err)
 
         return self._sgd_loop(len(m), loss_of, rng)
+
+    def _all_places_q(self, idx: np.ndarray, table: torch.Tensor) -> torch.Tensor:
+        """``(len(idx), len(table))``: Q of grasp records ``idx`` with the training network, one
+        image-branch pass per record and the head on each row of ``table`` (grasp, then places)."""
+        m, net = self.replay, self.net
+        assert isinstance(m, AllPlacesMemory) and isinstance(net, TwoStepQNet)
+        feats = net.image_features(torch.from_numpy(m.images.gather(m.image[idx])).to(self.device))
+        k = len(table)
+        return net.head(feats.repeat_interleave(k, 0), table.repeat(len(idx), 1)).view(len(idx), k)
 
     def _sgd_loop(
         self, n: int, loss_of, rng: np.random.Generator, positives: np.ndarray | None = None

@@ -57,10 +57,8 @@ def _pool_cell(
     ``<out>/episodes/<name>-test`` (``-unseen``). One folder per policy and pool, so the channel
     comparison and the unseen-object table read back each other's episodes instead of playing
     the same 300 scenes twice."""
-    from pydesc.geometry import DescriptorConfig
-
     spec = run_spec(name)
-    descriptor = DescriptorConfig(volume=spec.descriptor_volume, unknown_space=spec.unknown_space)  # type: ignore[arg-type]
+    descriptor = spec.descriptor()
     objects: dict[str, Any] = {"pool": _unseen_pool(spec.category)} if unseen else {"split": "test"}
     return evaluate_cells(
         [_policy(weights, name)],

@@ -52,7 +52,7 @@ def reproduce_regrasp(
     checks = {k: run.config.env[k] for k in MULTI_STEP_CHECKS if k in run.config.env}
     # ... and with the descriptors it was trained on (given only when not the default, so the
     # standard run's saved episodes stay valid).
-    descriptor = DescriptorConfig(volume=spec.descriptor_volume, unknown_space=spec.unknown_space)  # type: ignore[arg-type]
+    descriptor = spec.descriptor()
     overrides: dict[str, Any] = {} if descriptor == DescriptorConfig() else {"descriptor": descriptor}
     policies: list[Policy] = [QPolicy.from_weights(run.weights, "trained-regrasp"), UniformRandomPolicy()]
     cells = evaluate_cells(

@@ -16,9 +16,12 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pydesc.learn.config import ConfigError, TrainConfig, preset
+
+if TYPE_CHECKING:
+    from pydesc.geometry import DescriptorConfig
 
 __all__ = [
     "RUN_VARIANTS",
@@ -39,6 +42,12 @@ class RunSpec:
     category: str
     descriptor_volume: str = "standard"
     unknown_space: bool = False
+
+    def descriptor(self) -> DescriptorConfig:
+        """The descriptor configuration the run trains and is tested with."""
+        from pydesc.geometry import DescriptorConfig
+
+        return DescriptorConfig(volume=self.descriptor_volume, unknown_space=self.unknown_space)  # type: ignore[arg-type]
 
 
 RUN_VARIANTS: dict[str, tuple[str, str, bool]] = {
