@@ -45,8 +45,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             episodes=args.episodes,
             seed=args.seed,
             train_seed=args.train_seed,
-            out_dir=args.out or f"results/{args.regrasp_run.removeprefix('mug-')}",
+            out_dir=args.out or _regrasp_out(args.regrasp_run, args.rounds),
             run_name=args.regrasp_run,
+            rounds=args.rounds,
             **common,
         )
         print(f"regrasp: {doc['learned']['successes']}/{doc['learned']['episodes']} (paper {doc['paper']})")
@@ -72,6 +73,11 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         )
         print((Path(args.out or "results/extensions") / "extensions.md").read_text())
     return 0
+
+
+def _regrasp_out(run_name: str, rounds: int | None) -> str:
+    """``results/regrasp``, ``results/regrasp-lv``; ``-r<rounds>`` added for a non-preset length."""
+    return f"results/{run_name.removeprefix('mug-')}" + ("" if rounds is None else f"-r{rounds}")
 
 
 def add_reproduce(sub) -> None:
@@ -103,6 +109,13 @@ def add_reproduce(sub) -> None:
         "--regrasp-run",
         default="mug-regrasp",
         help="regrasp: the run (default mug-regrasp; mug-regrasp-lv = LV descriptor, results/regrasp-lv)",
+    )
+    p.add_argument(
+        "--rounds",
+        type=int,
+        default=None,
+        help="regrasp: training rounds instead of the preset's (own run folder <run>-r<N>-s<seed>, "
+        "results/<run>-r<N>)",
     )
     p.add_argument("--seeds", default="0,1,2", help="curves: training seeds (default 0,1,2)")
     p.add_argument("--curve-runs", default="bottle-isolation,mug-isolation", help="curves: standard runs")

@@ -270,6 +270,26 @@ def test_regrasp_with_the_lv_descriptor_trains_and_tests_on_lv_descriptors(tmp_p
         reproduce_regrasp(run_name="mug-isolation-lv", **common)
 
 
+def test_regrasp_with_more_rounds_trains_into_its_own_folder(tmp_path, capsys):
+    from pydesc.cli import main
+    from pydesc.reproduce.training import run_config
+
+    rounds = run_config("mug-regrasp", "tiny").rounds + 1
+    runs, out = tmp_path / "runs", tmp_path / "out"
+    args = ["reproduce", "regrasp", "--preset", "tiny", "--runs", str(runs), "--out", str(out)]
+    args += ["--episodes", "2", "--no-progress", "--rounds"]
+    assert main([*args, str(rounds)]) == 0
+    run_dir = runs / f"mug-regrasp-r{rounds}-s0"
+    assert json.loads((run_dir / "config.json").read_text())["rounds"] == rounds
+    assert len((run_dir / "metrics.jsonl").read_text().splitlines()) == rounds
+    assert not (runs / "mug-regrasp-s0").exists()  # the standard run's folder is left alone
+    assert json.loads((out / "regrasp.json").read_text())["rounds"] == rounds
+    assert f"{rounds} training rounds" in (out / "regrasp.md").read_text()
+    capsys.readouterr()
+    assert main([*args, "0"]) != 0
+    assert "rounds" in capsys.readouterr().err
+
+
 def test_a_cell_counts_temporary_places_per_episode():
     from pydesc.reproduce.cells import Cell
 

@@ -37,6 +37,7 @@ def reproduce_regrasp(
     out_dir: str | Path = "results/regrasp",
     progress: bool = True,
     run_name: str = "mug-regrasp",
+    rounds: int | None = None,
 ) -> dict[str, Any]:
     from pydesc.geometry import DescriptorConfig
     from pydesc.learn.policy import QPolicy
@@ -47,7 +48,11 @@ def reproduce_regrasp(
         raise ValueError(f"invalid argument `run_name`: {run_name!r} is not a multi-step mug run")
     t0 = time.perf_counter()
     out = Path(out_dir)
-    run = ensure_trained(run_name, preset_name, runs_dir, seed=train_seed, progress=progress)
+    if rounds is not None and rounds < 1:
+        raise ValueError(f"invalid argument `rounds`: {rounds}; want at least 1 training round")
+    # Another round count than the preset's trains into its own folder (``<run>-r<rounds>-s<seed>``).
+    changes: dict[str, Any] = {} if rounds is None else {"rounds": rounds}
+    run = ensure_trained(run_name, preset_name, runs_dir, seed=train_seed, progress=progress, **changes)
     # Tested under the place checks it was trained under (the paper's, unless the preset says).
     checks = {k: run.config.env[k] for k in MULTI_STEP_CHECKS if k in run.config.env}
     # ... and with the descriptors it was trained on (given only when not the default, so the
@@ -83,6 +88,7 @@ def reproduce_regrasp(
         "train_seconds": run.train_seconds,
         "wall_clock_seconds": time.perf_counter() - t0,
         "run": run_name,
+        "rounds": run.config.rounds,
         "descriptor_volume": spec.descriptor_volume,
         "run_dir": shown_path(run.run_dir),
     }
@@ -96,7 +102,8 @@ def reproduce_regrasp(
         ("random", random, "—"),
     ]
     lines = [
-        f"Multi-step mugs in isolation (run `{run_name}`, {spec.descriptor_volume} descriptor volume), "
+        f"Multi-step mugs in isolation (run `{run_name}`, {spec.descriptor_volume} descriptor volume, "
+        f"{run.config.rounds} training rounds), "
         f"test objects, {episodes} greedy episodes, `{place_mode}` places, preset `{preset_name}`; "
         "place checks: " + ", ".join(f"`{k}={v}`" for k, v in checks.items()) + ".",
         "",

@@ -30,6 +30,7 @@ __all__ = [
     "ensure_trained",
     "find_trained",
     "run_config",
+    "run_folder",
     "run_spec",
 ]
 
@@ -132,12 +133,21 @@ def _check_folder(run_dir: Path, config: TrainConfig) -> bool:
     return True
 
 
+def run_folder(name: str, preset_name: str, runs_dir: str | Path, seed: int, config: TrainConfig) -> Path:
+    """``<runs_dir>/<name>-s<seed>``, or ``<name>-r<rounds>-s<seed>`` for a run trained for
+    another number of rounds than its preset's, so a longer run and the standard one sit side
+    by side (a folder holding another config is refused, never overwritten)."""
+    if config.rounds != run_config(name, preset_name, seed).rounds:
+        return Path(runs_dir) / f"{name}-r{config.rounds}-s{seed}"
+    return Path(runs_dir) / f"{name}-s{seed}"
+
+
 def find_trained(
     name: str, preset_name: str, runs_dir: str | Path, *, seed: int = 0, **changes: Any
 ) -> TrainedRun | None:
     """The finished standard run ``name`` in ``runs_dir``, or None if it is not (yet) there."""
     config = run_config(name, preset_name, seed, **changes)
-    run_dir = Path(runs_dir) / f"{name}-s{seed}"
+    run_dir = run_folder(name, preset_name, runs_dir, seed, config)
     weights = run_dir / "weights.pt"
     if _check_folder(run_dir, config) and weights.is_file():
         return TrainedRun(name, run_dir, weights, config, run_wall_clock(run_dir), True)
@@ -160,7 +170,7 @@ def ensure_trained(
     if found is not None:
         return found
     config = run_config(name, preset_name, seed, **changes)
-    run_dir = Path(runs_dir) / f"{name}-s{seed}"
+    run_dir = run_folder(name, preset_name, runs_dir, seed, config)
     trainer = Trainer(config, run_dir, resume=_check_folder(run_dir, config), progress=progress)
     trainer.train()
     return TrainedRun(name, run_dir, run_dir / "weights.pt", config, run_wall_clock(run_dir), False)
