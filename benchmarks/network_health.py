@@ -26,9 +26,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
     rows = []
     print(
         "| run | network | round | probe | dead units, head layer 1 | dead units, head layer 2 "
-        "| image-feature spread | image-feature RMS | Q std |"
+        "| image-feature spread | image-feature RMS | Q std | dead units, image FC |"
     )
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for run in args.runs:
         if not (run / "config.json").is_file():
             parser.error(f"{run}: not a run folder (no config.json)")
@@ -51,7 +51,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
                 + " / ".join(f"{v:.2f}" for v in h["feature_spread"].values())
                 + " | "
                 + " / ".join(f"{v:.2f}" for v in h["feature_rms"].values())
-                + f" | {h['q_std']:.3f} |"
+                + f" | {h['q_std']:.3f} | "
+                + " / ".join(f"{v:.2f}" for v in h["dead_image_units"].values())
+                + " |"
             )
     return rows
 

@@ -21,6 +21,7 @@ from pydesc.learn.networks import (
     PAPER_MULTI_STEP_ACTION_DIM,
     PAPER_MULTI_STEP_STATE_DIM,
     PAPER_TWO_STEP_VECTOR_DIM,
+    ImageBranch,
     MultiStepQNet,
     TwoStepQNet,
     count_parameters,
@@ -110,6 +111,14 @@ def test_network_health_finds_a_dead_head_layer(kind):
     dead = network_health(net, forward)
     assert dead["dead_units"]["q.1"] == 1.0 and dead["q_std"] < 1e-6  # constant up to rounding
     assert dead["feature_rms"] == fresh["feature_rms"]  # the image branches are untouched
+    assert set(fresh["dead_image_units"]) == set(fresh["feature_rms"])  # one per image branch
+    assert all(v < 1.0 for v in fresh["dead_image_units"].values())
+    with torch.no_grad():  # the mug clutter-LV collapse: the image branch's FC layer dies
+        for branch in (m for m in net.modules() if isinstance(m, ImageBranch)):
+            branch.fc1.bias.fill_(-1e4)
+    blind = network_health(net, forward)
+    assert all(v == 1.0 for v in blind["dead_image_units"].values())
+    assert all(v < 1e-6 for v in blind["feature_spread"].values())  # every image looks the same
     # The hooks are gone: a later pass records nothing and changes nothing.
     assert not any(m._forward_hooks for m in net.modules())
 
@@ -132,6 +141,27 @@ def test_training_warns_when_the_head_dies(tmp_path):
     with pytest.warns(RuntimeWarning, match="round 0: a layer of the Q-head is dead"):
         trainer.train()
     assert trainer.metrics[0]["network_health"]["dead_units"]["q.1"] == 1.0
+
+
+def test_training_warns_when_the_image_branch_dies(tmp_path):
+    """The mug clutter-LV collapse: a dead image-branch FC layer (every descriptor gives the
+    same features) is named in a warning and in metrics.jsonl."""
+    cfg = preset(
+        "tiny",
+        rounds=1,
+        scenes_per_round=1,
+        episodes_per_scene=2,
+        sgd_steps=1,
+        probe_episodes=1,
+        env={"category": "bottle", "n_samples": 30},
+    )
+    trainer = Trainer(cfg, tmp_path / "blind", progress=False)
+    with torch.no_grad():  # no gradient passes a dead ReLU, so SGD cannot revive the layer
+        trainer.net.image.fc1.bias.fill_(-1e4)
+    with pytest.warns(RuntimeWarning, match="round 0: an image branch is dead"):
+        trainer.train()
+    assert trainer.metrics[0]["network_health"]["dead_image_units"]["image"] == 1.0
+    assert trainer.metrics[0]["network_health"]["feature_spread"]["image"] < 1e-6
 
 
 def test_epsilon_schedule_of_the_paper_presets():

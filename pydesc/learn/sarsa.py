@@ -304,16 +304,25 @@ class Trainer:
         }
         self.metrics.append(row)
         self._keep_if_best(row)
+        kept = (
+            f"The best-probe export keeps round {self.best_round}."
+            if c.export == "best-probe"
+            else "Its last-round weights will be this collapsed network."
+        )
         if health and max(health["dead_units"].values(), default=0.0) >= 1.0:
             warnings.warn(
                 f"round {r}: a layer of the Q-head is dead (no unit positive on {HEALTH_SAMPLE} replay "
                 "entries), so the network outputs a constant and cannot learn on; the run has "
-                "collapsed (pydesc.learn.health). "
-                + (
-                    f"The best-probe export keeps round {self.best_round}."
-                    if c.export == "best-probe"
-                    else "Its last-round weights will be this collapsed network."
-                ),
+                "collapsed (pydesc.learn.health). " + kept,
+                RuntimeWarning,
+                stacklevel=2,
+            )
+        elif health and max(health["dead_image_units"].values(), default=0.0) >= 1.0:
+            warnings.warn(
+                f"round {r}: an image branch is dead (no unit of its FC layer positive on "
+                f"{HEALTH_SAMPLE} replay entries), so every grasp descriptor gives the same "
+                "features and the network cannot tell grasps apart; the run has collapsed "
+                "(pydesc.learn.health). " + kept,
                 RuntimeWarning,
                 stacklevel=2,
             )
