@@ -90,6 +90,40 @@ def test_network_health_reports_both_networks_of_a_run(capsys, tmp_path):
         module.main([str(tmp_path)])  # not a run folder
 
 
+def test_round_start_adam_replays_the_next_round_with_and_without_carried_moments(capsys, tmp_path):
+    from pydesc.learn.config import preset
+    from pydesc.learn.sarsa import Trainer
+
+    config = preset(
+        "tiny",
+        rounds=2,
+        scenes_per_round=1,
+        episodes_per_scene=2,
+        sgd_steps=3,
+        probe_episodes=1,
+        env={"category": "bottle", "n_samples": 30},
+    )
+    Trainer(config, tmp_path / "run", progress=False).train(stop_after_rounds=1)
+    straight = Trainer(config, tmp_path / "straight", progress=False)
+    straight.train()
+    spec = importlib.util.spec_from_file_location("adam", BENCH.parent / "round_start_adam.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    rows = module.main([str(tmp_path / "run"), "--work", str(tmp_path / "work"), "--no-progress"])
+    carried, fresh = rows
+    assert carried["round"] == fresh["round"] == 1
+    # "Moments carried over" is round 1 exactly as an uninterrupted run plays it ...
+    assert carried["loss_first"] == straight.metrics[1]["loss_first"]
+    assert carried["network_health"] == straight.metrics[1]["network_health"]
+    # ... and fresh moments change only the SGD: other weights after the round.
+    assert fresh["network_health"] != carried["network_health"]
+    assert "| fresh Adam moments | 1 |" in capsys.readouterr().out
+    assert (tmp_path / "run" / "metrics.jsonl").read_text().count("\n") == 1  # the source is only read
+    with pytest.raises(SystemExit):
+        module.main([str(tmp_path), "--work", str(tmp_path / "w2")])  # no checkpoint there
+
+
 def test_regrasp_choices_reads_final_heights_and_faces(tmp_path, capsys):
     spec = importlib.util.spec_from_file_location("choices", BENCH.parent / "regrasp_choices.py")
     assert spec is not None and spec.loader is not None
