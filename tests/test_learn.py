@@ -164,6 +164,36 @@ def test_training_warns_when_the_image_branch_dies(tmp_path):
     assert trainer.metrics[0]["network_health"]["feature_spread"]["image"] < 1e-6
 
 
+def test_a_fresh_optimizer_each_round_changes_only_later_rounds_sgd_and_resumes_exactly(tmp_path):
+    cfg = preset(
+        "tiny",
+        rounds=2,
+        scenes_per_round=1,
+        episodes_per_scene=2,
+        sgd_steps=3,
+        probe_episodes=1,
+        env={"category": "bottle", "n_samples": 30},
+    )
+    carried = Trainer(cfg, tmp_path / "carried", progress=False)
+    carried.train()
+    fresh_cfg = cfg.replace(fresh_optimizer_each_round=True)
+    fresh = Trainer(fresh_cfg, tmp_path / "fresh", progress=False)
+    fresh.train()
+    # Round 0 starts from a fresh optimizer either way; round 1 is where the moments differ.
+    assert fresh.metrics[0]["network_health"] == carried.metrics[0]["network_health"]
+    assert fresh.metrics[0]["loss_last"] == carried.metrics[0]["loss_last"]
+    assert fresh.metrics[1]["network_health"] != carried.metrics[1]["network_health"]
+    # Stopped after round 0 and resumed, it plays round 1 exactly as the uninterrupted run.
+    part = Trainer(fresh_cfg, tmp_path / "part", progress=False)
+    part.train(stop_after_rounds=1)
+    resumed = Trainer(fresh_cfg, tmp_path / "part", resume=True, progress=False)
+    resumed.train()
+    assert resumed.metrics[1]["network_health"] == fresh.metrics[1]["network_health"]
+    assert resumed.metrics[1]["loss_last"] == fresh.metrics[1]["loss_last"]
+    with pytest.raises(ConfigError, match="fresh_optimizer_each_round"):
+        preset("tiny", fresh_optimizer_each_round="yes")
+
+
 def test_epsilon_schedule_of_the_paper_presets():
     two = preset("paper")
     assert [two.epsilon(r) for r in (0, 1, 2)] == [1.0, 0.95, 0.9]

@@ -108,6 +108,13 @@ class TrainConfig:
     """Ours: Adam's fused kernel (one pass over all parameters; its steps cost ~⅓ on this CPU, see
     BENCHMARKS.md "Regrasping on this CPU"). The same algorithm, not bit-identical to the default
     kernel, so runs trained without it keep it off (their results stay reproducible)."""
+    fresh_optimizer_each_round: bool = False
+    """Ours: start each round's SGD with a fresh optimizer (Adam's moments zeroed) instead of the
+    last round's state. Carried-over moments, fitted to a converged round's small gradients, let
+    the first steps on the next round's data move each weight by many times ``lr``: the `laptop`
+    mug clutter-LV run broke that way at the start of round 1 (BENCHMARKS.md "Mugs in clutter
+    with the LV descriptor": replayed with fresh moments, the same round stayed healthy). Off by
+    default, so the runs trained without it stay reproducible."""
     gamma: float = 1.0
     eps_start: float = 1.0
     eps_step: float = 0.05
@@ -230,6 +237,11 @@ class TrainConfig:
             raise ConfigError(f"invalid config `lr`: must be > 0, got {self.lr!r}")
         if not isinstance(self.fused_adam, bool):
             raise ConfigError(f"invalid config `fused_adam`: expected true or false, got {self.fused_adam!r}")
+        if not isinstance(self.fresh_optimizer_each_round, bool):
+            raise ConfigError(
+                "invalid config `fresh_optimizer_each_round`: expected true or false, "
+                f"got {self.fresh_optimizer_each_round!r}"
+            )
         if self.fused_adam and self.optimizer != "adam":
             raise ConfigError("invalid config `fused_adam`: needs optimizer = 'adam'")
         for name in ("momentum", "gamma", "eps_start", "eps_step", "eps_min"):

@@ -267,6 +267,8 @@ class Trainer:
         labels = self.label()
         t_label = time.perf_counter() - t1
         t2 = time.perf_counter()
+        if c.fresh_optimizer_each_round:
+            self.optimizer = self._make_optimizer()
         losses = self.sgd(labels, np.random.default_rng([c.seed, 2, r]))
         t_sgd = time.perf_counter() - t2
         health = self.health(np.random.default_rng([c.seed, 4, r]))
