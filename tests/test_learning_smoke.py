@@ -20,6 +20,12 @@ float rounding still passes, while a learner that learned nothing does not.
 
 An untrained or broken learner (labels, replay, SGD or greedy scoring) picks places about as
 uprightly as random, so the first assertion fails.
+
+The budget trains with ``fresh_optimizer_each_round`` (2026-12-20): on the VM of that day the same
+budget with Adam's moments carried into round 1 blew the image features up (RMS 0.15 → 25 in
+round 1) and scored upright 0.00, success 0.00 (random 0.07 / 0.00) — the round-start breakage
+of BENCHMARKS.md "Mugs in clutter with the LV descriptor" — while fresh moments scored upright
+0.42, success 0.13 on the same scenes. The bars are unchanged.
 """
 
 from __future__ import annotations
@@ -43,6 +49,7 @@ BUDGET = dict(
     eps_min=0.4,
     greedy_last_rounds=0,
     probe_episodes=0,
+    fresh_optimizer_each_round=True,
     workers=1,
     env={"category": "bottle", "n_samples": SAMPLES},
 )
