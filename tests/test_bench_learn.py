@@ -63,19 +63,10 @@ def test_time_to_result_runs_with_a_tiny_budget(capsys, tmp_path, monkeypatch):
 
 
 def test_network_health_reports_both_networks_of_a_run(capsys, tmp_path):
-    from pydesc.learn.config import preset
     from pydesc.learn.sarsa import Trainer
+    from tests.one_scene import one_scene_config
 
-    config = preset(
-        "tiny",
-        rounds=1,
-        scenes_per_round=1,
-        episodes_per_scene=2,
-        sgd_steps=2,
-        probe_episodes=1,
-        export="best-probe",
-        env={"category": "bottle", "n_samples": 30},
-    )
+    config = one_scene_config(rounds=1, sgd_steps=2, export="best-probe")
     Trainer(config, tmp_path / "run", progress=False).train()
     spec = importlib.util.spec_from_file_location("health", BENCH.parent / "network_health.py")
     assert spec is not None and spec.loader is not None
@@ -91,18 +82,10 @@ def test_network_health_reports_both_networks_of_a_run(capsys, tmp_path):
 
 
 def test_round_start_adam_replays_the_next_round_with_and_without_carried_moments(capsys, tmp_path):
-    from pydesc.learn.config import preset
     from pydesc.learn.sarsa import Trainer
+    from tests.one_scene import one_scene_config
 
-    config = preset(
-        "tiny",
-        rounds=2,
-        scenes_per_round=1,
-        episodes_per_scene=2,
-        sgd_steps=3,
-        probe_episodes=1,
-        env={"category": "bottle", "n_samples": 30},
-    )
+    config = one_scene_config(rounds=2, sgd_steps=3)
     Trainer(config, tmp_path / "run", progress=False).train(stop_after_rounds=1)
     straight = Trainer(config, tmp_path / "straight", progress=False)
     straight.train()

@@ -29,6 +29,7 @@ from pydesc.learn.networks import (
 from pydesc.learn.replay import ReplayMemory
 from pydesc.learn.rollouts import LocalRollouts
 from pydesc.learn.sarsa import CheckpointError, RunError, Trainer, build_network, unit_seed
+from tests.one_scene import one_scene_config
 
 # The smallest budget that still exercises every stage: 2 rounds of 2 scenes × 3 episodes.
 MICRO = dict(
@@ -126,15 +127,7 @@ def test_network_health_finds_a_dead_head_layer(kind):
 def test_training_warns_when_the_head_dies(tmp_path):
     """The collapse the health metric was made for: a dead first head layer at the end of a
     round's SGD is named in a warning (and in metrics.jsonl)."""
-    cfg = preset(
-        "tiny",
-        rounds=1,
-        scenes_per_round=1,
-        episodes_per_scene=2,
-        sgd_steps=1,
-        probe_episodes=1,
-        env={"category": "bottle", "n_samples": 30},
-    )
+    cfg = one_scene_config(rounds=1, sgd_steps=1)
     trainer = Trainer(cfg, tmp_path / "dead", progress=False)
     with torch.no_grad():  # no gradient reaches a dead layer, so SGD cannot revive it
         trainer.net.q[0].bias.fill_(-1e4)
@@ -146,15 +139,7 @@ def test_training_warns_when_the_head_dies(tmp_path):
 def test_training_warns_when_the_image_branch_dies(tmp_path):
     """The mug clutter-LV collapse: a dead image-branch FC layer (every descriptor gives the
     same features) is named in a warning and in metrics.jsonl."""
-    cfg = preset(
-        "tiny",
-        rounds=1,
-        scenes_per_round=1,
-        episodes_per_scene=2,
-        sgd_steps=1,
-        probe_episodes=1,
-        env={"category": "bottle", "n_samples": 30},
-    )
+    cfg = one_scene_config(rounds=1, sgd_steps=1)
     trainer = Trainer(cfg, tmp_path / "blind", progress=False)
     with torch.no_grad():  # no gradient passes a dead ReLU, so SGD cannot revive the layer
         trainer.net.image.fc1.bias.fill_(-1e4)
@@ -165,15 +150,7 @@ def test_training_warns_when_the_image_branch_dies(tmp_path):
 
 
 def test_a_fresh_optimizer_each_round_changes_only_later_rounds_sgd_and_resumes_exactly(tmp_path):
-    cfg = preset(
-        "tiny",
-        rounds=2,
-        scenes_per_round=1,
-        episodes_per_scene=2,
-        sgd_steps=3,
-        probe_episodes=1,
-        env={"category": "bottle", "n_samples": 30},
-    )
+    cfg = one_scene_config(rounds=2, sgd_steps=3)
     carried = Trainer(cfg, tmp_path / "carried", progress=False)
     carried.train()
     fresh_cfg = cfg.replace(fresh_optimizer_each_round=True)
