@@ -171,6 +171,16 @@ def test_a_fresh_optimizer_each_round_changes_only_later_rounds_sgd_and_resumes_
         preset("tiny", fresh_optimizer_each_round="yes")
 
 
+def test_the_adam_presets_that_reset_lr_each_round_start_it_with_fresh_moments():
+    """Carried-over Adam moments broke the laptop mug clutter-LV run (two seeds) and a 2-round
+    smoke budget at the start of round 1; the paper preset's SGD keeps Caffe's carried momentum."""
+    for env_id in ("two-step-isolation", "two-step-clutter", "multi-step-isolation"):
+        assert preset("laptop", env_id).fresh_optimizer_each_round
+    assert preset("demo").fresh_optimizer_each_round
+    assert not preset("paper").fresh_optimizer_each_round
+    assert not preset("paper", "multi-step-isolation").fresh_optimizer_each_round
+
+
 def test_epsilon_schedule_of_the_paper_presets():
     two = preset("paper")
     assert [two.epsilon(r) for r in (0, 1, 2)] == [1.0, 0.95, 0.9]

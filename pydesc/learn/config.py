@@ -113,8 +113,9 @@ class TrainConfig:
     last round's state. Carried-over moments, fitted to a converged round's small gradients, let
     the first steps on the next round's data move each weight by many times ``lr``: the `laptop`
     mug clutter-LV run broke that way at the start of round 1 (BENCHMARKS.md "Mugs in clutter
-    with the LV descriptor": replayed with fresh moments, the same round stayed healthy). Off by
-    default, so the runs trained without it stay reproducible."""
+    with the LV descriptor": replayed with fresh moments, the same round stayed healthy). Off for
+    the paper preset (its SGD keeps its momentum, as Caffe's did); on in ``laptop`` and ``demo``
+    since 2026-12-20 (run folders trained before then hold the old config and are refused)."""
     gamma: float = 1.0
     eps_start: float = 1.0
     eps_step: float = 0.05
@@ -400,6 +401,10 @@ PRESETS: dict[str, dict[str, Any]] = {
         "probe_episodes": 20,
         "export": "best-probe",
         "workers": 2,
+        # Since 2026-12-20: Adam's moments carried into a round whose lr is reset to 8× its
+        # end-of-round value broke the mug clutter-LV run at round 1 in two seeds
+        # (BENCHMARKS.md "Mugs in clutter with the LV descriptor").
+        "fresh_optimizer_each_round": True,
     },
     # The README's `pydesc demo`: a random round and an ε = 0.7 round of 1000 episodes, 600 Adam
     # steps each, 30 samples per scene, with the laptop preset's hindsight place labels. A few
@@ -422,6 +427,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "greedy_last_rounds": 0,
         "probe_episodes": 10,
         "workers": 2,
+        "fresh_optimizer_each_round": True,
     },
     # A CI smoke budget: every stage runs, nothing is learned. 30 samples keep scenes small.
     "tiny": {
