@@ -8,7 +8,7 @@ import json
 import pytest
 
 from pydesc.cli import main
-from pydesc.learn.config import ConfigError
+from pydesc.learn.config import ConfigError, TrainConfig
 from pydesc.reproduce import reproduce_table1, run_config
 from pydesc.reproduce.paper import PAPER_TABLE1
 from pydesc.reproduce.training import ensure_trained, run_spec
@@ -55,6 +55,10 @@ def test_table1_writes_its_files_and_reuses_runs_and_cells(tmp_path):
     md = (out / "table1.md").read_text()
     assert "| trained clutter | not run | 0.78 | not run | 0.87 |" in md
     assert not doc["runs"]["bottle-isolation"]["reused"]
+    # Each run's whole config is recorded, so rows trained under different preset values show it.
+    assert TrainConfig.from_dict(doc["runs"]["bottle-isolation"]["config"]) == run_config(
+        "bottle-isolation", "tiny", 0
+    )
     again = reproduce_table1(**kwargs)
     assert again["runs"]["bottle-isolation"]["reused"]
     assert [d["rate"] for d in again["cells"]] == [d["rate"] for d in doc["cells"]]
@@ -283,7 +287,9 @@ def test_regrasp_with_more_rounds_trains_into_its_own_folder(tmp_path, capsys):
     assert json.loads((run_dir / "config.json").read_text())["rounds"] == rounds
     assert len((run_dir / "metrics.jsonl").read_text().splitlines()) == rounds
     assert not (runs / "mug-regrasp-s0").exists()  # the standard run's folder is left alone
-    assert json.loads((out / "regrasp.json").read_text())["rounds"] == rounds
+    document = json.loads((out / "regrasp.json").read_text())
+    assert document["rounds"] == rounds
+    assert document["config"] == json.loads((run_dir / "config.json").read_text())
     assert f"{rounds} training rounds" in (out / "regrasp.md").read_text()
     capsys.readouterr()
     assert main([*args, "0"]) != 0

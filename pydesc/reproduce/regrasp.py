@@ -91,6 +91,7 @@ def reproduce_regrasp(
         "rounds": run.config.rounds,
         "descriptor_volume": spec.descriptor_volume,
         "run_dir": shown_path(run.run_dir),
+        "config": run.config.to_dict(),
     }
     write_json(out / "regrasp.json", document)
     header = (

@@ -237,7 +237,14 @@ def reproduce_table1(
         "wall_clock_seconds": time.perf_counter() - t_start,
         "runs": earlier_runs
         | {
-            name: {"run_dir": shown_path(r.run_dir), "train_seconds": r.train_seconds, "reused": r.reused}
+            # The whole config, not just the preset's name: a preset's values can change between
+            # the days rows of one table were trained (fresh_optimizer_each_round, 2026-12-20).
+            name: {
+                "run_dir": shown_path(r.run_dir),
+                "train_seconds": r.train_seconds,
+                "reused": r.reused,
+                "config": r.config.to_dict(),
+            }
             for name, r in runs.items()
         },
         "cells": cell_rows,
