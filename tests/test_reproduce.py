@@ -62,7 +62,13 @@ def test_table1_writes_its_files_and_reuses_runs_and_cells(tmp_path):
     again = reproduce_table1(**kwargs)
     assert again["runs"]["bottle-isolation"]["reused"]
     assert [d["rate"] for d in again["cells"]] == [d["rate"] for d in doc["cells"]]
-    assert all(d["eval_seconds"] == 0.0 for d in again["cells"])  # read back, not re-evaluated
+    assert not any(d["read_back"] for d in doc["cells"])
+    assert all(d["read_back"] for d in again["cells"])  # read back, not re-evaluated
+    # ... keeping the wall-clock of the evaluation that made them, not the 0 s it took to read.
+    assert all(d["eval_seconds"] > 0.0 for d in doc["cells"])
+    assert [d["eval_seconds"] for d in again["cells"]] == pytest.approx(
+        [d["eval_seconds"] for d in doc["cells"]], abs=1e-3
+    )
     # Other weights in the run folder (a retrained run): its cells are evaluated afresh, the
     # baselines' are still read back.
     import torch
@@ -75,7 +81,7 @@ def test_table1_writes_its_files_and_reuses_runs_and_cells(tmp_path):
         next(iter(net.parameters())).add_(0.01)
     save_weights(weights, net, meta)
     third = reproduce_table1(**kwargs)
-    redone = {d["row"] for d in third["cells"] if d["eval_seconds"] > 0.0}
+    redone = {d["row"] for d in third["cells"] if not d["read_back"]}
     assert redone == {"isolation"}
 
 
@@ -231,8 +237,10 @@ def test_table1_keep_cells_carries_over_the_rows_not_produced_now(tmp_path):
         ("random", "clutter"),
     ]  # table order
 
-    def outcome(d: dict) -> dict:  # eval_seconds is 0 for a cell read back from its episodes
-        return {k: v for k, v in d.items() if k != "eval_seconds"}
+    def outcome(d: dict) -> dict:  # the third call read the random cells back (their seconds to 1 ms)
+        return {k: v for k, v in d.items() if k != "read_back"} | {
+            "eval_seconds": round(d["eval_seconds"], 3)
+        }
 
     assert [outcome(d) for d in kept["cells"] if d["row"] == "random"] == [outcome(d) for d in first["cells"]]
     assert kept["carried_over"] == ["bottle random / isolation", "bottle random / clutter"]

@@ -14,6 +14,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
@@ -40,12 +41,15 @@ class Cell:
     failures: dict[str, int]
     no_grasp_found_scenes: int
     seconds: float
-    """Wall-clock of the evaluation that produced it (0 when only read back)."""
+    """Wall-clock of the evaluation that produced it, also when the cell is read back (0 when
+    that evaluation predates the recorded seconds)."""
     by_temporary_places: dict[str, list[int]] = field(default_factory=dict)
     """Multi-step: temporary places used → ``[episodes, successes]`` (keys are strings: JSON)."""
+    read_back: bool = False
+    """Read back from the episodes file of an earlier call instead of evaluated by this one."""
 
     @classmethod
-    def from_result_dict(cls, d: dict[str, Any], seconds: float = 0.0) -> Cell:
+    def from_result_dict(cls, d: dict[str, Any], seconds: float = 0.0, read_back: bool = False) -> Cell:
         s = d["summary"]
         records = d.get("records", [])
         return cls(
@@ -59,6 +63,7 @@ class Cell:
             int(s.get("no_grasp_found_scenes", 0)),
             seconds,
             _by_temporary_places(records),
+            read_back,
         )
 
     @property
@@ -95,6 +100,20 @@ def _fingerprint_file(path: Path) -> Path:
     return path.with_name(path.stem + ".weights-sha256")
 
 
+def _seconds_file(path: Path) -> Path:
+    # Beside the episodes file, so a cell read back on a later call keeps the wall-clock of the
+    # evaluation that made it instead of the 0 s it took to read.
+    return path.with_name(path.stem + ".eval-seconds")
+
+
+def _stored_seconds(path: Path) -> float:
+    try:
+        seconds = float(_seconds_file(path).read_text())
+    except (OSError, ValueError):
+        return 0.0  # evaluated before the seconds were recorded (or the file is unreadable)
+    return seconds if math.isfinite(seconds) and seconds >= 0.0 else 0.0
+
+
 def _cached(
     path: Path, env_id: str, overrides: dict[str, Any], episodes: int, seed: int, fingerprint: str | None
 ) -> Cell | None:
@@ -114,7 +133,7 @@ def _cached(
         and d.get("episodes_requested") == episodes
         and d.get("env_overrides") == _overrides_json(overrides)
     )
-    return Cell.from_result_dict(d) if same else None
+    return Cell.from_result_dict(d, _stored_seconds(path), read_back=True) if same else None
 
 
 def _fingerprint(policy: Policy) -> str | None:
@@ -154,6 +173,7 @@ def evaluate_cells(
         for result in comparison.results:
             cells[result.policy] = Cell.from_result_dict(result.to_dict(), seconds)
         for policy in todo:
+            write_text_atomic(_seconds_file(episodes_dir / f"{policy.name}.json"), f"{seconds:.3f}\n")
             stored = _fingerprint_file(episodes_dir / f"{policy.name}.json")
             fingerprint = _fingerprint(policy)
             if fingerprint is None:

@@ -204,6 +204,7 @@ def reproduce_table1(
             "failures": cell.failures,
             "no_grasp_found_scenes": cell.no_grasp_found_scenes,
             "eval_seconds": cell.seconds,
+            "read_back": cell.read_back,
         }
         for (c, row, test), cell in cells.items()
     ]
