@@ -96,19 +96,15 @@ def _overrides_json(overrides: dict[str, Any]) -> Any:
     return json.loads(json.dumps(overrides, default=repr))
 
 
-def _fingerprint_file(path: Path) -> Path:
-    return path.with_name(path.stem + ".weights-sha256")
-
-
-def _seconds_file(path: Path) -> Path:
-    # Beside the episodes file, so a cell read back on a later call keeps the wall-clock of the
-    # evaluation that made it instead of the 0 s it took to read.
-    return path.with_name(path.stem + ".eval-seconds")
+def _sidecar(path: Path, suffix: str) -> Path:
+    # Beside the episodes file: ".weights-sha256" (which weights made it) and ".eval-seconds"
+    # (so a cell read back on a later call keeps the wall-clock of the evaluation that made it).
+    return path.with_name(path.stem + suffix)
 
 
 def _stored_seconds(path: Path) -> float:
     try:
-        seconds = float(_seconds_file(path).read_text())
+        seconds = float(_sidecar(path, ".eval-seconds").read_text())
     except (OSError, ValueError):
         return 0.0  # evaluated before the seconds were recorded (or the file is unreadable)
     return seconds if math.isfinite(seconds) and seconds >= 0.0 else 0.0
@@ -119,7 +115,7 @@ def _cached(
 ) -> Cell | None:
     if not path.is_file():
         return None
-    stored = _fingerprint_file(path)
+    stored = _sidecar(path, ".weights-sha256")
     if (stored.read_text().strip() if stored.is_file() else None) != fingerprint:
         return None  # made with other weights (or none recorded): evaluate again
     try:
@@ -173,8 +169,9 @@ def evaluate_cells(
         for result in comparison.results:
             cells[result.policy] = Cell.from_result_dict(result.to_dict(), seconds)
         for policy in todo:
-            write_text_atomic(_seconds_file(episodes_dir / f"{policy.name}.json"), f"{seconds:.3f}\n")
-            stored = _fingerprint_file(episodes_dir / f"{policy.name}.json")
+            episodes_file = episodes_dir / f"{policy.name}.json"
+            write_text_atomic(_sidecar(episodes_file, ".eval-seconds"), f"{seconds:.3f}\n")
+            stored = _sidecar(episodes_file, ".weights-sha256")
             fingerprint = _fingerprint(policy)
             if fingerprint is None:
                 stored.unlink(missing_ok=True)
