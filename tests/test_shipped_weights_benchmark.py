@@ -1,0 +1,68 @@
+"""Smoke test of benchmarks/shipped_weights.py: a shipped network is evaluated in its own cell, set
+beside the committed float32 figure, and read back on a re-run; the episode comparison counts
+changed actions and outcomes."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+SCRIPT = Path(__file__).resolve().parent.parent / "benchmarks" / "shipped_weights.py"
+
+
+@pytest.fixture(scope="module")
+def script():
+    spec = importlib.util.spec_from_file_location("shipped_weights", SCRIPT)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_evaluates_a_shipped_network_beside_its_table_cell(script, tmp_path):
+    out = tmp_path / "shipped"
+    args = ["--names", "mug-isolation", "--episodes", "2", "--out", str(out), "--no-progress"]
+    doc = script.main(args)
+    (row,) = doc["networks"]
+    assert (row["name"], row["scenario"], row["category"]) == ("mug-isolation", "two-step-isolation", "mug")
+    assert row["episodes"] == 2 and 0 <= row["successes"] <= 2 and not row["read_back"]
+    table = json.loads((script.TABLE1 / "table1.json").read_text())
+    (cell,) = [
+        d for d in table["cells"] if (d["category"], d["row"], d["test"]) == ("mug", "isolation", "isolation")
+    ]
+    assert (row["float32_successes"], row["float32_episodes"]) == (cell["successes"], cell["episodes"])
+    assert json.loads((out / "shipped_weights.json").read_text()) == doc
+    assert "`mug-isolation`" in (out / "shipped_weights.md").read_text()
+    again = script.main(args)["networks"][0]
+    assert again["read_back"] and again["successes"] == row["successes"]
+
+
+def test_unknown_name_is_refused(script, tmp_path):
+    with pytest.raises(SystemExit):
+        script.main(["--names", "no-such-network", "--out", str(tmp_path)])
+
+
+def test_compare_records_counts_changed_actions_and_outcomes(script):
+    ref = [{"episode": i, "env_seed": 10 + i, "actions": [i, 1], "success": i % 2 == 0} for i in range(4)]
+    assert script.compare_records(ref, ref) == {
+        "episodes_compared": 4,
+        "other_actions": 0,
+        "success_gained": 0,
+        "success_lost": 0,
+    }
+    ours = [dict(r) for r in ref]
+    ours[0] |= {"actions": [7, 1], "success": False}  # lost
+    ours[1] |= {"actions": [8, 2], "success": True}  # gained
+    ours[3] |= {"actions": [3, 5]}  # other place, same outcome
+    assert script.compare_records(ours, ref) == {
+        "episodes_compared": 4,
+        "other_actions": 3,
+        "success_gained": 1,
+        "success_lost": 1,
+    }
+    ours[2] = ours[2] | {"env_seed": 99}
+    with pytest.raises(ValueError, match="same scenes"):
+        script.compare_records(ours, ref)
