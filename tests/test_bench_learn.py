@@ -3,22 +3,16 @@ reports a rate; the timings themselves are for BENCHMARKS.md, not for tests."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
-from pathlib import Path
 
 import pytest
 
-BENCH = Path(__file__).resolve().parent.parent / "benchmarks" / "bench_learn.py"
+from tests.scripts import load_benchmark
 
 
 @pytest.fixture(scope="module")
 def bench():
-    spec = importlib.util.spec_from_file_location("bench_learn", BENCH)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_benchmark("bench_learn")
 
 
 @pytest.mark.parametrize(("fused", "distinct"), [(False, False), (True, True)])
@@ -33,10 +27,7 @@ def test_two_step_sgd_rate_runs(bench):
 
 
 def test_regrasp_feasibility_runs_on_one_small_scene(capsys):
-    spec = importlib.util.spec_from_file_location("feasibility", BENCH.parent / "regrasp_feasibility.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = load_benchmark("regrasp_feasibility")
     module.main(["--scenes", "1", "--samples", "15", "--checks", "paper,strict"])
     out = capsys.readouterr().out
     assert out.count("| 100 |") == 2 and out.count("holding grasps have a good final place") == 2
@@ -48,10 +39,7 @@ def test_regrasp_feasibility_runs_on_one_small_scene(capsys):
 def test_time_to_result_runs_with_a_tiny_budget(capsys, tmp_path, monkeypatch):
     # The LV run: the evaluation must render the descriptors the run was trained with.
     monkeypatch.setenv("PYDESC_CACHE_DIR", str(tmp_path / "cache"))
-    spec = importlib.util.spec_from_file_location("ttr", BENCH.parent / "time_to_result.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = load_benchmark("time_to_result")
     argv = ["--run", "bottle-isolation-lv", "--preset", "tiny", "--episodes", "2"]
     argv += ["--runs", str(tmp_path / "runs")]
     rate = module.main([*argv, "--keep-cache"])
@@ -68,10 +56,7 @@ def test_network_health_reports_both_networks_of_a_run(capsys, tmp_path):
 
     config = one_scene_config(rounds=1, sgd_steps=2, export="best-probe")
     Trainer(config, tmp_path / "run", progress=False).train()
-    spec = importlib.util.spec_from_file_location("health", BENCH.parent / "network_health.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = load_benchmark("network_health")
     rows = module.main([str(tmp_path / "run")])
     assert [r["network"] for r in rows] == ["latest", "best probe"] and rows[0]["round"] == 0
     # One round: the best-probed network is the latest, measured on the same sample.
@@ -89,10 +74,7 @@ def test_round_start_adam_replays_the_next_round_with_and_without_carried_moment
     Trainer(config, tmp_path / "run", progress=False).train(stop_after_rounds=1)
     straight = Trainer(config, tmp_path / "straight", progress=False)
     straight.train()
-    spec = importlib.util.spec_from_file_location("adam", BENCH.parent / "round_start_adam.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = load_benchmark("round_start_adam")
     rows = module.main([str(tmp_path / "run"), "--work", str(tmp_path / "work"), "--no-progress"])
     carried, fresh = rows
     assert carried["round"] == fresh["round"] == 1
@@ -108,10 +90,7 @@ def test_round_start_adam_replays_the_next_round_with_and_without_carried_moment
 
 
 def test_regrasp_choices_reads_final_heights_and_faces(tmp_path, capsys):
-    spec = importlib.util.spec_from_file_location("choices", BENCH.parent / "regrasp_choices.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = load_benchmark("regrasp_choices")
 
     def record(actions, kinds, success, outcome, face, temporary=0):
         return {
