@@ -28,7 +28,6 @@ import argparse
 import json
 import os
 import platform
-import time
 from pathlib import Path
 from typing import Any
 
@@ -141,7 +140,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         ):
             ref_records = None  # another seed, or fewer episodes: the rates still compare, the episodes not
         env_id, overrides = environment_of(meta, ref_records)
-        t0 = time.perf_counter()
         policy = QPolicy.from_weights(shipped[name], f"shipped-{name}")
         cell = evaluate_cells(
             [policy],
@@ -163,7 +161,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             "episodes": cell.episodes,
             "rate": cell.rate,
             "interval_95": list(cell.interval),
-            "seconds": time.perf_counter() - t0,
+            "eval_seconds": cell.seconds,  # the evaluation's, also when read back
             "read_back": cell.read_back,
         }
         found = reference_rate(ref)
