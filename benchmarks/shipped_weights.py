@@ -45,25 +45,28 @@ def reference_of(meta: Any) -> dict[str, Any]:
             "episodes": folder / "episodes" / "trained-regrasp.json",
             "cell": "regrasp",
         }
+    from pydesc.reproduce.table1 import episodes_folder
+
     test = meta.scenario.removeprefix("two-step-")
     row = test + ("-lv" if volume == "large" else "")
     return {
         "table": TABLE1 / "table1.json",
-        "episodes": TABLE1 / "episodes" / f"{meta.category}-{test}-{volume}" / f"trained-{row}.json",
+        "episodes": episodes_folder(TABLE1, meta.category, test, volume) / f"trained-{row}.json",
         "cell": (meta.category, row, test),
     }
 
 
-def reference_rate(ref: dict[str, Any]) -> tuple[int, int] | None:
-    """(successes, episodes) of the float32 cell in its committed table, if it is there."""
+def reference_rate(ref: dict[str, Any]) -> tuple[int, int, list[float]] | None:
+    """(successes, episodes, 95 % interval) of the float32 cell in its committed table, if there."""
     if not ref["table"].is_file():
         return None
     doc = json.loads(ref["table"].read_text())
     if ref["cell"] == "regrasp":
-        return doc["learned"]["successes"], doc["learned"]["episodes"]
+        learned = doc["learned"]
+        return learned["successes"], learned["episodes"], list(learned["interval"])
     for d in doc["cells"]:
         if (d["category"], d["row"], d["test"]) == ref["cell"]:
-            return d["successes"], d["episodes"]
+            return d["successes"], d["episodes"], list(d["interval_95"])
     return None
 
 
@@ -117,7 +120,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
 
-    from pydesc.envs.stats import wilson_interval
     from pydesc.learn.policy import QPolicy
     from pydesc.learn.weights import load_weights, shipped_weights
     from pydesc.reproduce.cells import evaluate_cells
@@ -166,9 +168,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         }
         found = reference_rate(ref)
         if found is not None:
-            s, n = found
+            s, n, interval = found
             row |= {"float32_successes": s, "float32_episodes": n, "float32_rate": s / n}
-            row["float32_interval_95"] = list(wilson_interval(s, n))
+            row["float32_interval_95"] = interval
         if ref_records is not None:
             ours = json.loads((out / "episodes" / name / f"{policy.name}.json").read_text())["records"]
             row |= compare_records(ours, ref_records["records"])

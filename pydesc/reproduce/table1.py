@@ -116,7 +116,7 @@ def _evaluate_group(
     return evaluate_cells(
         [_policy(r, group.test, w) for r, w in zip(group.rows, group.weights)],
         f"two-step-{group.test}",
-        out / "episodes" / f"{group.category}-{group.test}-{group.volume}",
+        episodes_folder(out, group.category, group.test, group.volume),
         episodes=episodes,
         seed=seed,
         progress=progress,
@@ -125,6 +125,13 @@ def _evaluate_group(
         place_mode=place_mode,
         descriptor=DescriptorConfig(volume=group.volume),  # type: ignore[arg-type]
     )
+
+
+def episodes_folder(out: Path, category: str, test: str, volume: str) -> Path:
+    """Where a table in ``out`` (``results/table1/<place mode>``) keeps the per-episode records of
+    its cells for ``category`` tested in ``test`` with the ``volume`` descriptor (one file per
+    policy, ``<policy name>.json``; trained rows are ``trained-<row>``)."""
+    return out / "episodes" / f"{category}-{test}-{volume}"
 
 
 def _policy_name(row: str) -> str:
