@@ -45,9 +45,10 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             episodes=args.episodes,
             seed=args.seed,
             train_seed=args.train_seed,
-            out_dir=args.out or _regrasp_out(args.regrasp_run, args.rounds),
+            out_dir=args.out or _regrasp_out(args.regrasp_run, args.rounds, args.temporary_labels),
             run_name=args.regrasp_run,
             rounds=args.rounds,
+            temporary_labels=args.temporary_labels,
             **common,
         )
         print(f"regrasp: {doc['learned']['successes']}/{doc['learned']['episodes']} (paper {doc['paper']})")
@@ -75,9 +76,14 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
-def _regrasp_out(run_name: str, rounds: int | None) -> str:
-    """``results/regrasp``, ``results/regrasp-lv``; ``-r<rounds>`` added for a non-preset length."""
-    return f"results/{run_name.removeprefix('mug-')}" + ("" if rounds is None else f"-r{rounds}")
+def _regrasp_out(run_name: str, rounds: int | None, temporary_labels: int | None = None) -> str:
+    """``results/regrasp``, ``results/regrasp-lv``; ``-r<rounds>`` added for a non-preset length,
+    ``-tl<N>`` for temporary-place labels."""
+    return (
+        f"results/{run_name.removeprefix('mug-')}"
+        + ("" if rounds is None else f"-r{rounds}")
+        + ("" if temporary_labels is None else f"-tl{temporary_labels}")
+    )
 
 
 def add_reproduce(sub) -> None:
@@ -116,6 +122,14 @@ def add_reproduce(sub) -> None:
         default=None,
         help="regrasp: training rounds instead of the preset's (own run folder <run>-r<N>-s<seed>, "
         "results/<run>-r<N>)",
+    )
+    p.add_argument(
+        "--temporary-labels",
+        type=int,
+        default=None,
+        metavar="N",
+        help="regrasp: label every good temporary place with the best Q of N next grasp candidates "
+        "(ours; own run folder <run>-tl<N>-s<seed>, results/<run>-tl<N>)",
     )
     p.add_argument("--seeds", default="0,1,2", help="curves: training seeds (default 0,1,2)")
     p.add_argument("--curve-runs", default="bottle-isolation,mug-isolation", help="curves: standard runs")

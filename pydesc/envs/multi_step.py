@@ -235,6 +235,9 @@ class _Episode:
     on_table_after_temporary: bool = False
     in_box: bool = False
     temporary_places: int = 0
+    after_temporary: dict[bytes, _Sensing | None] = field(default_factory=dict)
+    """Hypothetical sensings after the held grasp's good temporary places, by resting pose
+    (:meth:`MultiStepEnv.temporary_place_observation`); cleared by each new grasp."""
 
 
 class MultiStepEnv:
@@ -310,6 +313,47 @@ class MultiStepEnv:
             elif not out.success:
                 rewards[i] = 0.0
         return rewards
+
+    def temporary_place_observation(self, index: int, rng: np.random.Generator) -> dict[str, Any] | None:
+        """The grasp-phase observation that good temporary place ``index`` of the held grasp would
+        lead to (privileged; for hindsight labels of temporary places): the object where that place
+        leaves it, re-sensed and its candidates re-sampled with seeds drawn from ``rng`` (not the
+        episode's, which stays untouched), the state vector of that place. ``None`` when the
+        episode would end instead — the place fails, it is the last action, nothing is sensed
+        there, or the simulation blows up. Places that leave the object at the same pose (in
+        ``static`` mode every height of one hand family that works) share one sensing; the episode
+        is not changed."""
+        ep = self._ep()
+        if ep.phase != PHASE_PLACE or ep.held is None:
+            raise RuntimeError("MultiStepEnv.temporary_place_observation: only while an object is held")
+        i = _check_action(index, len(ep.place_ids), "place")
+        slot = int(ep.place_ids[i])
+        if slot >= N_TEMPORARY:
+            raise ValueError(f"MultiStepEnv.temporary_place_observation: place {i} is a final place")
+        try:
+            out = self._place_outcome(ep, i, ep.held)
+            if not out.success or ep.actions + 1 >= self.config.max_actions:
+                return None
+            scene = self._scene_after_temporary(ep, i, ep.held, out)
+            key = np.round(scene.poses[ep.held.object_index], 6).tobytes()
+            if key not in ep.after_temporary:
+                ep.after_temporary[key] = self._sense(scene, rng)[0]
+        except SimulationError:
+            return None
+        current = ep.after_temporary[key]
+        if current is None:
+            return None
+        state = _state_vector((False, True, False, False), ep.actions / self.config.max_actions, slot)
+        assert ep.held_descriptor is not None
+        return self._observation_dict(
+            ep,
+            current,
+            PHASE_GRASP,
+            state,
+            ep.held_descriptor,
+            current.descriptors,
+            current.grasp_afterstates,
+        )
 
     # ------------------------------------------------------------------ API
     def reset(
@@ -473,6 +517,7 @@ class MultiStepEnv:
         out = replace(out, T_hand_object=nearest_rigid(out.T_hand_object))
         ep.held, ep.held_descriptor = out, ep.current.descriptors[index]
         ep.on_table_after_temporary, ep.phase = False, PHASE_PLACE
+        ep.after_temporary = {}
         return self._observation(), 0.0, False, False, info
 
     def _place_outcome(self, ep: _Episode, index: int, held: GraspOutcome) -> PlaceOutcome:
@@ -489,6 +534,22 @@ class MultiStepEnv:
             self.config.place_mode,
             upright=self.config.temporary_upright,
         )
+
+    def _scene_after_temporary(
+        self, ep: _Episode, index: int, held: GraspOutcome, out: PlaceOutcome
+    ) -> SettledScene:
+        """The scene after good temporary place ``index``: the object rests where it was released,
+        lowered onto the table (static), or where the simulation left it (physics)."""
+        assert held.object_index is not None and held.T_hand_object is not None
+        T = ep.place_poses[index] @ held.T_hand_object
+        if out.T_world_object_after is not None:  # physics: the oracle already simulated the release
+            T = out.T_world_object_after
+        else:
+            T = T.copy()
+            T[2, 3] -= max(0.0, out.gap_m)
+        poses = np.array(ep.current.scene.poses, dtype=np.float64)
+        poses[held.object_index] = nearest_rigid(T)  # no drift off SO(3) over repeated regrasps
+        return replace(ep.current.scene, poses=poses)
 
     def _place(self, ep: _Episode, index: int) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
         held = ep.held
@@ -514,17 +575,7 @@ class MultiStepEnv:
             info["is_success"] = ep.in_box
             reward = float(out.reward) if final else 0.0
             return self._observation(), reward, True, False, info
-        # A good temporary place: the object rests where it was released, lowered onto the table
-        # (static), or where the simulation left it (physics).
-        T = ep.place_poses[index] @ held.T_hand_object
-        if out.T_world_object_after is not None:  # physics: the oracle already simulated the release
-            T = out.T_world_object_after
-        else:
-            T = T.copy()
-            T[2, 3] -= max(0.0, out.gap_m)
-        poses = np.array(ep.current.scene.poses, dtype=np.float64)
-        poses[held.object_index] = nearest_rigid(T)  # no drift off SO(3) over repeated regrasps
-        scene = replace(ep.current.scene, poses=poses)
+        scene = self._scene_after_temporary(ep, index, held, out)
         ep.held, ep.temporary_places = None, ep.temporary_places + 1
         ep.on_table_after_temporary = True
         current, reason = self._sense(scene, ep.rng)
@@ -540,16 +591,11 @@ class MultiStepEnv:
         ep = self._ep()
         cur = ep.current
         assert self._zero_image is not None
-        state = np.zeros(STATE_DIM, np.float32)
-        state[:N_STATE_FLAGS] = (
-            float(ep.held is not None),
-            float(ep.on_table_after_temporary),
-            float(ep.in_box),
-            float(ep.phase == PHASE_DONE),
+        state = _state_vector(
+            (ep.held is not None, ep.on_table_after_temporary, ep.in_box, ep.phase == PHASE_DONE),
             ep.actions / self.config.max_actions,
+            ep.last_slot,
         )
-        if ep.last_slot is not None:
-            state[N_STATE_FLAGS + ep.last_slot] = 1.0
         state_image = self._zero_image if ep.held_descriptor is None else ep.held_descriptor
         if ep.phase == PHASE_GRASP:
             images, vectors = cur.descriptors, cur.grasp_afterstates
@@ -558,8 +604,20 @@ class MultiStepEnv:
             vectors = ep.place_afterstates
         else:
             images, vectors = cur.descriptors[:0], cur.grasp_afterstates[:0]
+        return self._observation_dict(ep, cur, ep.phase, state, state_image, images, vectors)
+
+    @staticmethod
+    def _observation_dict(  # noqa: PLR0913
+        ep: _Episode,
+        cur: _Sensing,
+        phase: int,
+        state: NDArray[np.float32],
+        state_image: NDArray[Any],
+        images: NDArray[Any],
+        vectors: NDArray[np.float32],
+    ) -> dict[str, Any]:
         return {
-            "phase": ep.phase,
+            "phase": phase,
             "state_image": state_image,
             "state_vector": readonly(state),
             "action_images": images,
@@ -570,3 +628,15 @@ class MultiStepEnv:
             "cloud_points": _readonly_view(cur.sensed.cloud.points),
             "cloud_normals": _readonly_view(cur.sensed.cloud.normals),
         }
+
+
+def _state_vector(
+    flags: tuple[bool, bool, bool, bool], progress: float, last_slot: int | None
+) -> NDArray[np.float32]:
+    """``[holding, on table after a temporary place, in the box, over, progress, one-hot(last place)]``."""
+    state = np.zeros(STATE_DIM, np.float32)
+    state[: N_STATE_FLAGS - 1] = flags
+    state[N_STATE_FLAGS - 1] = progress
+    if last_slot is not None:
+        state[N_STATE_FLAGS + last_slot] = 1.0
+    return state

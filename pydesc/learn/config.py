@@ -81,6 +81,15 @@ class TrainConfig:
     hindsight_grasps: int = 0
     """With ``place_labels="all"``: per scene and round, also label this many random candidates
     that no episode chose (more grasp records per scene build; 0 = only the episodes' grasps)."""
+    temporary_labels: int = 0
+    """Ours, with ``place_labels="terminal"``: also label every good temporary place of each held
+    grasp (the one taken aside) — the places whose value depends on what comes next — with
+    ``γ·`` the best Q, under the network collecting the round, of this many random grasp
+    candidates sensed where that place leaves the object (:meth:`pydesc.envs.multi_step.
+    MultiStepEnv.temporary_place_observation`). A done transition with that fixed target, like
+    the terminal labels; 0 = off (paper: a temporary place is valued only when an episode takes
+    it, rare once ε is small). Costs one sensing per distinct resting pose (≤ 2 per held grasp in
+    ``static`` mode) and an image pass over this many candidates; not in round 0 (no network)."""
     grasp_targets: str = "sarsa"
     """``sarsa`` (paper): a grasp transition's target is ``r + γ·Q(x′)`` of the place actually
     taken next. ``greedy-observed`` (ours, needs ``place_labels="terminal"``): ``r + γ·`` the value
@@ -186,6 +195,16 @@ class TrainConfig:
             )
         if self.hindsight_grasps and self.place_labels != "all":
             raise ConfigError("invalid config `hindsight_grasps`: needs place_labels = 'all'")
+        if (
+            isinstance(self.temporary_labels, bool)
+            or not isinstance(self.temporary_labels, int)
+            or self.temporary_labels < 0
+        ):
+            raise ConfigError(
+                f"invalid config `temporary_labels`: expected an integer >= 0, got {self.temporary_labels!r}"
+            )
+        if self.temporary_labels and self.place_labels != "terminal":
+            raise ConfigError("invalid config `temporary_labels`: needs place_labels = 'terminal'")
         if self.grasp_targets not in GRASP_TARGETS:
             raise ConfigError(
                 f"invalid config `grasp_targets`: {self.grasp_targets!r}; want one of {GRASP_TARGETS}"

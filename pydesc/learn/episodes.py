@@ -61,6 +61,13 @@ class UnitSpec:
     hindsight_grasps: int = 0
     """Two-step with ``all_places``: also label this many random candidates of the scene that no
     episode chose (:meth:`pydesc.envs.two_step.TwoStepEnv.hindsight_grasp`)."""
+    temporary_labels: int = 0
+    """Multi-step with ``all_places``: also label each good temporary place of a held grasp (not
+    the one taken) with ``γ·`` the best Q, under this unit's network, of this many random grasp
+    candidates sensed where that place leaves the object (``TrainConfig.temporary_labels``;
+    0 = off, and off without a network)."""
+    gamma: float = 1.0
+    """The discount of those labels (``TrainConfig.gamma``)."""
 
 
 @dataclass
@@ -96,7 +103,10 @@ class TerminalLabels:
     action_vectors: NDArray[np.float32]
     """``(K, 51)``: the labelled place actions."""
     rewards: NDArray[np.float32]
-    """``(K,)``: what each would have ended the episode with."""
+    """``(K,)``: what each would have ended the episode with, or for a good temporary place
+    labelled with ``UnitSpec.temporary_labels`` the discounted value of the grasp after it."""
+    temporary: NDArray[np.bool_] | None = None
+    """``(K,)``: which of them are good temporary places valued that way (None: none are)."""
 
 
 @dataclass
@@ -156,6 +166,10 @@ def run_unit(spec: UnitSpec, net: TwoStepQNet | MultiStepQNet | None, in_worker:
     multi = spec.env_id.startswith("multi-step")
     rng = np.random.default_rng(spec.unit_seed)
     scorer = None if net is None else QScorer(inference_copy(net))
+    # Temporary-place labels draw their sensings and candidate subsets from their own stream, so
+    # the episodes (every ε-draw, scene and outcome) are the same with or without them.
+    label_rng = np.random.default_rng([spec.unit_seed, 1])
+    labeller = None if scorer is None or not spec.temporary_labels else (scorer, label_rng)
     images: dict[int, NDArray[np.uint8]] = {}
     key_of: dict[tuple[int, int], int] = {}  # (candidate-set id, grasp index) → image key
     # Candidate-set ids must stay unique during the unit: keep every set we keyed alive.
@@ -166,7 +180,9 @@ def run_unit(spec: UnitSpec, net: TwoStepQNet | MultiStepQNet | None, in_worker:
         for e in range(spec.episodes):
             obs, info = env.reset(seed=spec.unit_seed) if e == 0 else env.reset()
             skipped += int(info.get("skipped_scenes", 0))
-            episodes.append(_episode(env, obs, info, spec, rng, scorer, multi, images, key_of, alive))
+            episodes.append(
+                _episode(env, obs, info, spec, rng, scorer, multi, images, key_of, alive, labeller)
+            )
         hindsight = [] if multi or not spec.all_places else _hindsight(env, spec, rng, images, key_of)
     return UnitResult(spec, images, episodes, skipped, hindsight)
 
@@ -199,7 +215,7 @@ def _image_key(obs: dict[str, Any], index: int, images: dict, key_of: dict) -> i
     return k
 
 
-def _episode(env, obs, info, spec, rng, scorer, multi, images, key_of, alive) -> EpisodeRecord:  # noqa: PLR0913
+def _episode(env, obs, info, spec, rng, scorer, multi, images, key_of, alive, labeller) -> EpisodeRecord:  # noqa: PLR0913
     epsilon = spec.epsilon
     rec = EpisodeRecord(object_ids=tuple(info.get("object_ids", ())))
     held_key = ZERO_KEY
@@ -225,7 +241,15 @@ def _episode(env, obs, info, spec, rng, scorer, multi, images, key_of, alive) ->
             rec.image_keys.append((key if grasp_phase else held_key,))
             rec.vectors.append(vec)
         if terminal is not None:  # the place of this step is a transition already: not a label
-            rec.terminal_places.append(_terminal_labels(*terminal, taken=a, step=len(rec.vectors) - 1))
+            held, place_obs, rewards = terminal
+            temporary = None
+            if labeller is not None:
+                rewards, temporary = _temporary_labels(env, rewards, a, spec, *labeller)
+            rec.terminal_places.append(
+                _terminal_labels(
+                    held, place_obs, rewards, taken=a, step=len(rec.vectors) - 1, temporary=temporary
+                )
+            )
             terminal = None
         obs, reward, terminated, truncated, info = env.step(a)
         rec.rewards.append(float(reward))
@@ -243,8 +267,13 @@ def _episode(env, obs, info, spec, rng, scorer, multi, images, key_of, alive) ->
             return rec
 
 
-def _terminal_labels(
-    held_key: int, obs: dict[str, Any], rewards: NDArray[np.float32], taken: int, step: int
+def _terminal_labels(  # noqa: PLR0913
+    held_key: int,
+    obs: dict[str, Any],
+    rewards: NDArray[np.float32],
+    taken: int,
+    step: int,
+    temporary: NDArray[np.bool_] | None = None,
 ) -> TerminalLabels:
     keep = np.isfinite(rewards)
     keep[taken] = False
@@ -254,7 +283,44 @@ def _terminal_labels(
         np.array(obs["state_vector"], np.float32),
         np.array(obs["action_vectors"][keep], np.float32),
         rewards[keep].astype(np.float32),
+        None if temporary is None else temporary[keep],
     )
+
+
+def _temporary_labels(  # noqa: PLR0913
+    env, rewards: NDArray[np.float32], taken: int, spec: UnitSpec, scorer: QScorer, rng: np.random.Generator
+) -> tuple[NDArray[np.float32], NDArray[np.bool_]]:
+    """``rewards`` (the terminal labels of the held grasp) with each good temporary place but the
+    one taken valued ``γ·max Q`` of ``spec.temporary_labels`` random candidates sensed after it
+    (0 when the episode would end there instead), and the mask of those places. The subset keeps
+    the cost at a fraction of a greedy grasp and its max is biased low, not high, by sampling."""
+    out = rewards.copy()
+    temporary = np.zeros(len(rewards), bool)
+    subsets: dict[int, tuple[NDArray[Any], dict[str, Any]]] = {}  # per sensing: candidates kept
+    for i in np.flatnonzero(np.isnan(rewards)):
+        if i == taken:
+            continue
+        nxt = env.temporary_place_observation(int(i), rng)
+        temporary[i] = True
+        if nxt is None:
+            out[i] = 0.0
+            continue
+        cset = id(nxt["action_images"])
+        if cset not in subsets:
+            n = len(nxt["action_vectors"])
+            pick = np.sort(rng.choice(n, size=min(spec.temporary_labels, n), replace=False))
+            # The arrays stay alive in ``subsets``, so the scorer's feature cache (keyed by the
+            # image array) serves every place of the same sensing.
+            subsets[cset] = (
+                nxt["action_images"],
+                {
+                    "action_images": np.ascontiguousarray(nxt["action_images"][pick]),
+                    "action_vectors": nxt["action_vectors"][pick],
+                },
+            )
+        q = scorer.q_values({**nxt, **subsets[cset][1]})
+        out[i] = np.float32(spec.gamma * float(q.max()))
+    return out, temporary
 
 
 def _reason(info: dict[str, Any], truncated: bool) -> str:

@@ -43,7 +43,7 @@ import torch
 from tqdm.auto import tqdm
 
 from pydesc.learn.config import ConfigError, TrainConfig
-from pydesc.learn.episodes import UnitResult, UnitSpec
+from pydesc.learn.episodes import EpisodeRecord, UnitResult, UnitSpec
 from pydesc.learn.health import HEALTH_SAMPLE, network_health
 from pydesc.learn.networks import MultiStepQNet, TwoStepQNet
 from pydesc.learn.policy import image_features, inference_copy
@@ -241,6 +241,8 @@ class Trainer:
                 weights_key=f"round{round_index}",
                 all_places=(self.all_places or self.terminal_places) and stream == 0,
                 hindsight_grasps=c.hindsight_grasps if stream == 0 else 0,
+                temporary_labels=c.temporary_labels if stream == 0 else 0,
+                gamma=c.gamma,
             )
             for u in range(count)
         ]
@@ -286,6 +288,7 @@ class Trainer:
             "temporary_places_per_episode": float(np.mean([e.temporary_places for e in episodes]))
             if episodes
             else 0.0,
+            **(_temporary_label_stats(episodes) if c.temporary_labels else {}),
             "probe_episodes": len(probe),
             "probe_success": (sum(e.success for e in probe) / len(probe)) if probe else 0.0,
             "skipped_scenes": sum(res.skipped_scenes for res in results),
@@ -669,3 +672,16 @@ class Trainer:
         )
         plain.to(memory_format=torch.contiguous_format)  # type: ignore[call-overload]  # portable layout
         return save_weights(path, plain, meta, half=half)
+
+
+def _temporary_label_stats(episodes: list[EpisodeRecord]) -> dict[str, Any]:
+    """How many good temporary places the round labelled in hindsight (``temporary_labels``; none
+    in a round without a network) and their mean target."""
+    values = [
+        labels.rewards[labels.temporary]
+        for ep in episodes
+        for labels in ep.terminal_places
+        if labels.temporary is not None
+    ]
+    flat = np.concatenate(values) if values else np.zeros(0, np.float32)
+    return {"temporary_labels": len(flat), "temporary_label_mean": float(flat.mean()) if len(flat) else 0.0}

@@ -38,6 +38,7 @@ def reproduce_regrasp(
     progress: bool = True,
     run_name: str = "mug-regrasp",
     rounds: int | None = None,
+    temporary_labels: int | None = None,
 ) -> dict[str, Any]:
     from pydesc.geometry import DescriptorConfig
     from pydesc.learn.policy import QPolicy
@@ -50,8 +51,13 @@ def reproduce_regrasp(
     out = Path(out_dir)
     if rounds is not None and rounds < 1:
         raise ValueError(f"invalid argument `rounds`: {rounds}; want at least 1 training round")
-    # Another round count than the preset's trains into its own folder (``<run>-r<rounds>-s<seed>``).
+    if temporary_labels is not None and (isinstance(temporary_labels, bool) or temporary_labels < 0):
+        raise ValueError(f"invalid argument `temporary_labels`: {temporary_labels!r}; want an integer >= 0")
+    # Another round count or temporary-place labelling than the preset's trains into its own
+    # folder (``<run>-r<rounds>-tl<N>-s<seed>``, :func:`~pydesc.reproduce.training.run_folder`).
     changes: dict[str, Any] = {} if rounds is None else {"rounds": rounds}
+    if temporary_labels is not None:
+        changes["temporary_labels"] = temporary_labels
     run = ensure_trained(run_name, preset_name, runs_dir, seed=train_seed, progress=progress, **changes)
     # Tested under the place checks it was trained under (the paper's, unless the preset says).
     checks = {k: run.config.env[k] for k in MULTI_STEP_CHECKS if k in run.config.env}
@@ -89,6 +95,7 @@ def reproduce_regrasp(
         "wall_clock_seconds": time.perf_counter() - t0,
         "run": run_name,
         "rounds": run.config.rounds,
+        "temporary_labels": run.config.temporary_labels,
         "descriptor_volume": spec.descriptor_volume,
         "run_dir": shown_path(run.run_dir),
         "config": run.config.to_dict(),
@@ -104,7 +111,13 @@ def reproduce_regrasp(
     ]
     lines = [
         f"Multi-step mugs in isolation (run `{run_name}`, {spec.descriptor_volume} descriptor volume, "
-        f"{run.config.rounds} training rounds), "
+        f"{run.config.rounds} training rounds"
+        + (
+            f", good temporary places labelled with the best of {run.config.temporary_labels} next grasps"
+            if run.config.temporary_labels
+            else ""
+        )
+        + "), "
         f"test objects, {episodes} greedy episodes, `{place_mode}` places, preset `{preset_name}`; "
         "place checks: " + ", ".join(f"`{k}={v}`" for k, v in checks.items()) + ".",
         "",

@@ -134,12 +134,14 @@ def _check_folder(run_dir: Path, config: TrainConfig) -> bool:
 
 
 def run_folder(name: str, preset_name: str, runs_dir: str | Path, seed: int, config: TrainConfig) -> Path:
-    """``<runs_dir>/<name>-s<seed>``, or ``<name>-r<rounds>-s<seed>`` for a run trained for
-    another number of rounds than its preset's, so a longer run and the standard one sit side
-    by side (a folder holding another config is refused, never overwritten)."""
-    if config.rounds != run_config(name, preset_name, seed).rounds:
-        return Path(runs_dir) / f"{name}-r{config.rounds}-s{seed}"
-    return Path(runs_dir) / f"{name}-s{seed}"
+    """``<runs_dir>/<name>-s<seed>``, with ``-r<rounds>`` for a run trained for another number of
+    rounds than its preset's and ``-tl<N>`` for one with other temporary-place labels
+    (``temporary_labels``), so such a run and the standard one sit side by side (a folder holding
+    another config is refused, never overwritten)."""
+    standard = run_config(name, preset_name, seed)
+    rounds = "" if config.rounds == standard.rounds else f"-r{config.rounds}"
+    labels = "" if config.temporary_labels == standard.temporary_labels else f"-tl{config.temporary_labels}"
+    return Path(runs_dir) / f"{name}{rounds}{labels}-s{seed}"
 
 
 def find_trained(

@@ -1,0 +1,210 @@
+"""Hindsight labels for good temporary places (``TrainConfig.temporary_labels``, ours, issue 6):
+the observation a temporary place would lead to is the one the episode really sees when it takes
+that place, asking for it changes nothing, and each label is ``γ·`` the best Q of the next grasps
+there under the collecting network."""
+
+from __future__ import annotations
+
+import copy
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from pydesc.envs import make
+from pydesc.envs.multi_step import N_STATE_FLAGS, N_TEMPORARY, STATE_DIM
+from pydesc.learn.config import ConfigError, preset
+from pydesc.learn.episodes import UnitSpec, _temporary_labels, run_unit
+from pydesc.learn.networks import MultiStepQNet
+from pydesc.learn.policy import QScorer, inference_copy
+from pydesc.learn.sarsa import Trainer
+
+ENV = {"category": "mug", "n_samples": 30}
+SCENE = 5
+
+
+def _held(env, seed: int = SCENE):
+    """Reset to the scene of ``seed`` and grasp the first candidate that holds the mug."""
+    obs, _ = env.reset(seed=seed)
+    for g in range(len(obs["action_vectors"])):
+        if env.preview_grasp(g).success:
+            obs, _, terminated, _, _ = env.step(g)
+            assert not terminated
+            return obs
+    pytest.skip(f"no candidate holds the mug in scene {seed}")
+
+
+def _good_temporary(env) -> list[int]:
+    rewards = env.terminal_place_rewards()
+    good = [int(i) for i in np.flatnonzero(np.isnan(rewards))]
+    assert good, "the held grasp has no good temporary place in this scene"
+    return good
+
+
+def test_the_observation_after_a_temporary_place_is_the_one_the_episode_then_sees():
+    env = make("multi-step-isolation", **ENV)
+    _held(env)
+    checked = 0
+    for i in _good_temporary(env)[:3]:
+        _held(env)
+        # The episode's own sensing seeds: the hypothetical re-sensing draws the same ones.
+        predicted = env.temporary_place_observation(i, copy.deepcopy(env._episode.rng))
+        real, reward, terminated, truncated, info = env.step(i)
+        assert info["place_success"] and not (terminated or truncated) and reward == 0.0
+        assert predicted is not None
+        for key in ("state_vector", "state_image", "action_images", "action_vectors", "grasp_poses"):
+            assert np.array_equal(predicted[key], real[key]), key
+        assert np.array_equal(predicted["cloud_points"], real["cloud_points"])
+        assert predicted["phase"] == real["phase"]
+        checked += 1
+    assert checked > 0
+
+
+def test_asking_changes_nothing_and_places_with_one_resting_pose_share_a_sensing():
+    env, plain = make("multi-step-isolation", **ENV), make("multi-step-isolation", **ENV)
+    _held(env)
+    good = _good_temporary(env)
+    rng = np.random.default_rng(0)
+    seen = [env.temporary_place_observation(i, rng) for i in good]
+    assert all(o is not None for o in seen)
+    # In static mode the heights of one hand family that work leave the mug at one pose.
+    sensings = {id(o["action_images"]) for o in seen}
+    assert 1 <= len(sensings) <= 2 < len(good)
+    for o, i in zip(seen, good, strict=True):
+        slot = int(env._episode.place_ids[i])
+        assert o["state_vector"][N_STATE_FLAGS + slot] == 1.0 and o["state_vector"][:2].tolist() == [0.0, 1.0]
+    # The episode goes on as in an environment that was never asked.
+    _held(plain)
+    after, after_plain = env.step(good[0])[0], plain.step(good[0])[0]
+    assert np.array_equal(after["action_images"], after_plain["action_images"])
+    assert np.array_equal(after["grasp_poses"], after_plain["grasp_poses"])
+
+
+def test_places_that_end_the_episode_have_no_next_observation():
+    env = make("multi-step-isolation", **ENV)
+    obs = _held(env)
+    rewards = env.terminal_place_rewards()
+    ids = obs["place_ids"]
+    bad = [i for i in range(len(ids)) if ids[i] < N_TEMPORARY and rewards[i] == 0.0]
+    assert bad and env.temporary_place_observation(bad[0], np.random.default_rng(0)) is None
+    final = int(np.flatnonzero(ids >= N_TEMPORARY)[0])
+    with pytest.raises(ValueError, match="final place"):
+        env.temporary_place_observation(final, np.random.default_rng(0))
+    # The last action of an episode: a good temporary place then only truncates it.
+    short = make("multi-step-isolation", max_actions=2, **ENV)
+    _held(short)
+    assert short.temporary_place_observation(_good_temporary(short)[0], np.random.default_rng(0)) is None
+    short.reset(seed=SCENE)
+    with pytest.raises(RuntimeError, match="held"):
+        short.temporary_place_observation(0, np.random.default_rng(0))
+
+
+def _scorer() -> QScorer:
+    torch.manual_seed(0)
+    return QScorer(inference_copy(MultiStepQNet()))
+
+
+def test_each_label_is_gamma_times_the_best_q_of_the_next_grasps():
+    env, scorer, gamma = make("multi-step-isolation", **ENV), _scorer(), 0.98
+    _held(env)
+    rewards = env.terminal_place_rewards()
+    good = _good_temporary(env)
+    taken = good[0]
+    for k, exact in ((100_000, True), (3, False)):
+        _held(env)
+        spec = UnitSpec("multi-step-isolation", "{}", 0, 1, 0.0, temporary_labels=k, gamma=gamma)
+        labels, mask = _temporary_labels(env, rewards, taken, spec, scorer, np.random.default_rng(1))
+        assert mask.tolist() == [i in good and i != taken for i in range(len(rewards))]
+        assert np.array_equal(labels[~np.isnan(rewards)], rewards[~np.isnan(rewards)])
+        assert np.isnan(labels[taken]) and np.isfinite(labels[mask]).all()
+        for i in np.flatnonzero(mask):
+            # The sensing is memoized for the held grasp: any rng gives the one labelled.
+            q = scorer.q_values(env.temporary_place_observation(int(i), np.random.default_rng(9)))
+            if exact:
+                assert labels[i] == pytest.approx(gamma * q.max(), abs=1e-6)
+            else:  # a subset of the candidates: between their worst and best
+                assert gamma * q.min() - 1e-6 <= labels[i] <= gamma * q.max() + 1e-6
+
+
+def _env_json() -> str:
+    return json.dumps({"env": ENV, "descriptor": {}, "pool_seeds": None}, sort_keys=True)
+
+
+def test_units_label_temporary_places_without_changing_their_episodes():
+    net = MultiStepQNet()
+    args = ("multi-step-isolation", _env_json(), 11, 3, 0.5)
+    plain = run_unit(UnitSpec(*args, all_places=True), net)
+    labelled = run_unit(UnitSpec(*args, all_places=True, temporary_labels=8, gamma=0.98), net)
+    again = run_unit(UnitSpec(*args, all_places=True, temporary_labels=8, gamma=0.98), net)
+    assert [e.rewards for e in plain.episodes] == [e.rewards for e in labelled.episodes]
+    assert [e.image_keys for e in plain.episodes] == [e.image_keys for e in labelled.episodes]
+    n = 0
+    for ep_plain, ep_labelled, ep_again in zip(
+        plain.episodes, labelled.episodes, again.episodes, strict=True
+    ):
+        places = (ep_plain.terminal_places, ep_labelled.terminal_places, ep_again.terminal_places)
+        for lp, ll, la in zip(*places, strict=True):
+            assert lp.temporary is None and ll.temporary is not None
+            # The terminal labels are kept; the good temporary places come on top of them.
+            assert len(ll.rewards) == len(lp.rewards) + ll.temporary.sum()
+            assert np.array_equal(ll.rewards[~ll.temporary], lp.rewards)
+            assert np.array_equal(ll.rewards, la.rewards)  # reproducible
+            n += int(ll.temporary.sum())
+    assert n > 0
+    # Without a network (ε = 1) there is nothing to value them with.
+    random = run_unit(UnitSpec(*args[:-1], 1.0, all_places=True, temporary_labels=8), None)
+    assert all(t.temporary is None for e in random.episodes for t in e.terminal_places)
+
+
+def test_the_trainer_stores_them_as_done_transitions_from_its_second_round(tmp_path):
+    cfg = preset(
+        "tiny",
+        "multi-step-isolation",
+        rounds=2,
+        scenes_per_round=2,
+        episodes_per_scene=2,
+        sgd_steps=2,
+        probe_episodes=1,
+        place_labels="terminal",
+        grasp_targets="greedy-observed",
+        temporary_labels=8,
+        env=ENV,
+    )
+    trainer = Trainer(cfg, tmp_path / "run", progress=False)
+    trainer.train()
+    first, second = trainer.metrics
+    assert first["temporary_labels"] == 0  # round 0 is ε = 1: no network yet
+    assert second["temporary_labels"] > 0 and np.isfinite(second["temporary_label_mean"])
+    m, n = trainer.replay, len(trainer.replay)
+    temporary_done = m.done[:n] & (m.x_vec[:n, STATE_DIM + 1] == 1) & (m.x_img[:n, 1] == -1)
+    # Labels that are neither 0 nor 1: the values of the grasps after them.
+    values = m.reward[:n][temporary_done]
+    assert ((values != 0.0) & (values != 1.0)).sum() == second["temporary_labels"]
+
+
+def test_temporary_labels_need_terminal_labels_and_get_their_own_run_folder():
+    from pydesc.reproduce.training import run_config, run_folder
+
+    with pytest.raises(ConfigError, match="temporary_labels.*terminal"):
+        preset("tiny", "multi-step-isolation", temporary_labels=8)
+    for bad in (-1, True, 2.5):
+        with pytest.raises(ConfigError, match="temporary_labels"):
+            preset("laptop", "multi-step-isolation", temporary_labels=bad)
+    assert preset("laptop", "multi-step-isolation").temporary_labels == 0
+    config = run_config("mug-regrasp-lv", "laptop", temporary_labels=64)
+    assert run_folder("mug-regrasp-lv", "laptop", "runs", 0, config).name == "mug-regrasp-lv-tl64-s0"
+    longer = config.replace(rounds=16)
+    assert run_folder("mug-regrasp-lv", "laptop", "runs", 0, longer).name == "mug-regrasp-lv-r16-tl64-s0"
+    standard = run_config("mug-regrasp-lv", "laptop")
+    assert run_folder("mug-regrasp-lv", "laptop", "runs", 0, standard).name == "mug-regrasp-lv-s0"
+
+
+def test_the_cli_names_the_missing_terminal_labels(tmp_path, capsys):
+    from pydesc.cli import main
+
+    args = ["reproduce", "regrasp", "--preset", "tiny", "--runs", str(tmp_path / "runs")]
+    args += ["--out", str(tmp_path / "out"), "--episodes", "2", "--no-progress", "--temporary-labels", "8"]
+    assert main(args) != 0
+    assert "temporary_labels" in capsys.readouterr().err
+    assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())
