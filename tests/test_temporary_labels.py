@@ -1,7 +1,7 @@
 """Hindsight labels for good temporary places (``TrainConfig.temporary_labels``, ours, issue 6):
 the observation a temporary place would lead to is the one the episode really sees when it takes
-that place, asking for it changes nothing, and each label is ``γ·`` the best Q of the next grasps
-there under the collecting network."""
+that place, asking for it changes nothing, and each label is ``γ²·`` the best final-place reward
+of the next grasp the collecting network ranks first there (a simulated lookahead)."""
 
 from __future__ import annotations
 
@@ -105,26 +105,61 @@ def _scorer() -> QScorer:
     return QScorer(inference_copy(MultiStepQNet()))
 
 
-def test_each_label_is_gamma_times_the_best_q_of_the_next_grasps():
+def test_each_label_is_the_lookahead_of_the_next_grasp_the_network_ranks_first():
     env, scorer, gamma = make("multi-step-isolation", **ENV), _scorer(), 0.98
     _held(env)
     rewards = env.terminal_place_rewards()
     good = _good_temporary(env)
     taken = good[0]
-    for k, exact in ((100_000, True), (3, False)):
+    for k in (100_000, 3):
         _held(env)
         spec = UnitSpec("multi-step-isolation", "{}", 0, 1, 0.0, temporary_labels=k, gamma=gamma)
         labels, mask = _temporary_labels(env, rewards, taken, spec, scorer, np.random.default_rng(1))
         assert mask.tolist() == [i in good and i != taken for i in range(len(rewards))]
         assert np.array_equal(labels[~np.isnan(rewards)], rewards[~np.isnan(rewards)])
-        assert np.isnan(labels[taken]) and np.isfinite(labels[mask]).all()
-        for i in np.flatnonzero(mask):
-            # The sensing is memoized for the held grasp: any rng gives the one labelled.
-            q = scorer.q_values(env.temporary_place_observation(int(i), np.random.default_rng(9)))
-            if exact:
-                assert labels[i] == pytest.approx(gamma * q.max(), abs=1e-6)
-            else:  # a subset of the candidates: between their worst and best
-                assert gamma * q.min() - 1e-6 <= labels[i] <= gamma * q.max() + 1e-6
+        assert np.isnan(labels[taken]) and set(labels[mask].tolist()) <= {0.0, np.float32(gamma**2)}
+        if k > 1000:  # every candidate ranked: the label is the greedy grasp's, played out
+            for i in np.flatnonzero(mask):
+                # The sensing is memoized for the held grasp: any rng gives the one labelled.
+                nxt = env.temporary_place_observation(int(i), np.random.default_rng(9))
+                greedy = int(np.argmax(scorer.q_values(nxt)))
+                assert labels[i] == np.float32(
+                    gamma**2 * env.best_final_reward_after_temporary(int(i), greedy)
+                )
+
+
+def test_the_lookahead_is_what_playing_the_place_the_grasp_and_the_best_final_place_gives():
+    env = make("multi-step-isolation", **ENV)
+    _held(env)
+    place = _good_temporary(env)[-1]  # in this scene: a hand family after which some grasps finish
+    rng = copy.deepcopy(env._episode.rng)
+    nxt = env.temporary_place_observation(place, rng)
+    ids = nxt["place_ids"]
+    outcomes = {}
+    for g in range(min(len(nxt["action_vectors"]), 24)):
+        outcomes[g] = env.best_final_reward_after_temporary(place, g)
+    assert set(outcomes.values()) == {0.0, 1.0}  # both cases are checked
+    for g, predicted in outcomes.items():
+        best = 0.0
+        for j in np.flatnonzero(ids >= N_TEMPORARY):
+            _held(env)
+            env.step(place)  # the episode's own sensing: the same as the one predicted
+            _, _, terminated, _, info = env.step(g)
+            if terminated:  # the grasp fails
+                assert not info["grasp_success"]
+                break
+            _, reward, _, _, _ = env.step(int(j))
+            best = max(best, reward)
+            if best == 1.0:
+                break
+        assert best == predicted, g
+    with pytest.raises(RuntimeError, match="temporary_place_observation first"):
+        _held(env)
+        env.best_final_reward_after_temporary(place, 0)
+    # Too few actions left for a grasp and a final place after the temporary place.
+    short = make("multi-step-isolation", max_actions=3, **ENV)
+    _held(short)
+    assert short.best_final_reward_after_temporary(_good_temporary(short)[0], 0) == 0.0
 
 
 def _env_json() -> str:
@@ -178,9 +213,13 @@ def test_the_trainer_stores_them_as_done_transitions_from_its_second_round(tmp_p
     assert second["temporary_labels"] > 0 and np.isfinite(second["temporary_label_mean"])
     m, n = trainer.replay, len(trainer.replay)
     temporary_done = m.done[:n] & (m.x_vec[:n, STATE_DIM + 1] == 1) & (m.x_img[:n, 1] == -1)
-    # Labels that are neither 0 nor 1: the values of the grasps after them.
+    # Their labels: γ² (the lookahead reached the box) or 0, as many as the round made.
+    gamma2 = np.float32(cfg.gamma**2)
     values = m.reward[:n][temporary_done]
-    assert ((values != 0.0) & (values != 1.0)).sum() == second["temporary_labels"]
+    assert set(values.tolist()) <= {0.0, gamma2}
+    assert (values == gamma2).sum() == round(
+        second["temporary_label_mean"] * second["temporary_labels"] / gamma2
+    )
 
 
 def test_temporary_labels_need_terminal_labels_and_get_their_own_run_folder():

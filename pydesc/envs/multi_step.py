@@ -355,6 +355,42 @@ class MultiStepEnv:
             current.grasp_afterstates,
         )
 
+    def best_final_reward_after_temporary(self, index: int, grasp: int) -> float:
+        """The best reward a final place gives (1 = upright into the box) when, after good temporary
+        place ``index`` of the held grasp, grasp candidate ``grasp`` of the observation
+        :meth:`temporary_place_observation` gave for it is taken — 0 if that grasp fails or no
+        actions would be left for it and a final place (privileged; the simulated two-step
+        lookahead of a temporary place's hindsight label). Call :meth:`temporary_place_observation`
+        for ``index`` first; the episode is not changed."""
+        ep = self._ep()
+        if ep.phase != PHASE_PLACE or ep.held is None:
+            raise RuntimeError("MultiStepEnv.best_final_reward_after_temporary: only while an object is held")
+        i = _check_action(index, len(ep.place_ids), "place")
+        out = self._place_outcome(ep, i, ep.held)
+        if not out.success or ep.actions + 3 > self.config.max_actions:  # place, grasp, final place
+            return 0.0
+        scene = self._scene_after_temporary(ep, i, ep.held, out)
+        current = ep.after_temporary.get(np.round(scene.poses[ep.held.object_index], 6).tobytes())
+        if current is None:
+            raise RuntimeError(
+                "MultiStepEnv.best_final_reward_after_temporary: no observation after this place "
+                "(call temporary_place_observation first; None there means the episode would end)"
+            )
+        g = _check_action(grasp, len(current.candidates), "grasp")
+        held = current.grasp_oracle.outcome(current.candidates.poses[g], self.config.grasp_mode)
+        if not held.success or held.T_hand_object is None or not np.isfinite(held.T_hand_object).all():
+            return 0.0
+        assert held.object_index is not None
+        T_ho = nearest_rigid(held.T_hand_object)
+        return max(
+            float(
+                current.box_checker.outcome(
+                    held.object_index, T_ho, ep.place_poses[j], mode=self.config.place_mode
+                ).reward
+            )
+            for j in np.flatnonzero(ep.place_ids >= N_TEMPORARY)
+        )
+
     # ------------------------------------------------------------------ API
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None

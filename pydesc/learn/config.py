@@ -83,13 +83,15 @@ class TrainConfig:
     that no episode chose (more grasp records per scene build; 0 = only the episodes' grasps)."""
     temporary_labels: int = 0
     """Ours, with ``place_labels="terminal"``: also label every good temporary place of each held
-    grasp (the one taken aside) — the places whose value depends on what comes next — with
-    ``γ·`` the best Q, under the network collecting the round, of this many random grasp
-    candidates sensed where that place leaves the object (:meth:`pydesc.envs.multi_step.
-    MultiStepEnv.temporary_place_observation`). A done transition with that fixed target, like
-    the terminal labels; 0 = off (paper: a temporary place is valued only when an episode takes
-    it, rare once ε is small). Costs one sensing per distinct resting pose (≤ 2 per held grasp in
-    ``static`` mode) and an image pass over this many candidates; not in round 0 (no network)."""
+    grasp (the one taken aside) — the places whose value depends on what comes next — by a
+    simulated lookahead: the mug is re-sensed where that place leaves it, the network collecting
+    the round ranks this many random grasp candidates there, and the label is ``γ²·`` the best
+    final-place reward of its first (:meth:`pydesc.envs.multi_step.MultiStepEnv.
+    best_final_reward_after_temporary`; 0 if that grasp fails). A done transition with that
+    fixed target, like the terminal labels; 0 = off (paper: a temporary place is valued only
+    when an episode takes it, rare once ε is small). Costs one sensing per distinct resting pose
+    (≤ 2 per held grasp in ``static`` mode) and an image pass over this many candidates; not in
+    round 0 (no network yet)."""
     grasp_targets: str = "sarsa"
     """``sarsa`` (paper): a grasp transition's target is ``r + γ·Q(x′)`` of the place actually
     taken next. ``greedy-observed`` (ours, needs ``place_labels="terminal"``): ``r + γ·`` the value

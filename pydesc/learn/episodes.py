@@ -63,9 +63,9 @@ class UnitSpec:
     episode chose (:meth:`pydesc.envs.two_step.TwoStepEnv.hindsight_grasp`)."""
     temporary_labels: int = 0
     """Multi-step with ``all_places``: also label each good temporary place of a held grasp (not
-    the one taken) with ``γ·`` the best Q, under this unit's network, of this many random grasp
-    candidates sensed where that place leaves the object (``TrainConfig.temporary_labels``;
-    0 = off, and off without a network)."""
+    the one taken) with ``γ²·`` the best final-place reward of the grasp this unit's network
+    ranks first among this many random candidates sensed where that place leaves the object
+    (``TrainConfig.temporary_labels``; 0 = off, and off without a network)."""
     gamma: float = 1.0
     """The discount of those labels (``TrainConfig.gamma``)."""
 
@@ -104,7 +104,7 @@ class TerminalLabels:
     """``(K, 51)``: the labelled place actions."""
     rewards: NDArray[np.float32]
     """``(K,)``: what each would have ended the episode with, or for a good temporary place
-    labelled with ``UnitSpec.temporary_labels`` the discounted value of the grasp after it."""
+    labelled with ``UnitSpec.temporary_labels`` the discounted outcome of the lookahead after it."""
     temporary: NDArray[np.bool_] | None = None
     """``(K,)``: which of them are good temporary places valued that way (None: none are)."""
 
@@ -291,12 +291,16 @@ def _temporary_labels(  # noqa: PLR0913
     env, rewards: NDArray[np.float32], taken: int, spec: UnitSpec, scorer: QScorer, rng: np.random.Generator
 ) -> tuple[NDArray[np.float32], NDArray[np.bool_]]:
     """``rewards`` (the terminal labels of the held grasp) with each good temporary place but the
-    one taken valued ``γ·max Q`` of ``spec.temporary_labels`` random candidates sensed after it
-    (0 when the episode would end there instead), and the mask of those places. The subset keeps
-    the cost at a fraction of a greedy grasp and its max is biased low, not high, by sampling."""
+    one taken labelled by a simulated lookahead — ``γ²·`` the best final-place reward of the grasp
+    this unit's network ranks first among ``spec.temporary_labels`` random candidates sensed after
+    that place (0 if it fails, or if the episode would end there) — and the mask of those places.
+    The value is an outcome, not a Q: valuing them by ``γ·max Q`` of those candidates instead
+    (commit 8e3d15a) fed the max's upward bias back through the temporary places' own labels
+    (mean label 0.03 → 0.73 in four rounds, probe 0.55 → 0.00; BENCHMARKS.md)."""
     out = rewards.copy()
     temporary = np.zeros(len(rewards), bool)
-    subsets: dict[int, tuple[NDArray[Any], dict[str, Any]]] = {}  # per sensing: candidates kept
+    subsets: dict[int, tuple[NDArray[Any], NDArray[np.int64], dict[str, Any]]] = {}  # per sensing
+    gamma2 = spec.gamma * spec.gamma
     for i in np.flatnonzero(np.isnan(rewards)):
         if i == taken:
             continue
@@ -311,15 +315,14 @@ def _temporary_labels(  # noqa: PLR0913
             pick = np.sort(rng.choice(n, size=min(spec.temporary_labels, n), replace=False))
             # The arrays stay alive in ``subsets``, so the scorer's feature cache (keyed by the
             # image array) serves every place of the same sensing.
-            subsets[cset] = (
-                nxt["action_images"],
-                {
-                    "action_images": np.ascontiguousarray(nxt["action_images"][pick]),
-                    "action_vectors": nxt["action_vectors"][pick],
-                },
-            )
-        q = scorer.q_values({**nxt, **subsets[cset][1]})
-        out[i] = np.float32(spec.gamma * float(q.max()))
+            subset = {
+                "action_images": np.ascontiguousarray(nxt["action_images"][pick]),
+                "action_vectors": nxt["action_vectors"][pick],
+            }
+            subsets[cset] = (nxt["action_images"], pick, subset)
+        _, pick, subset = subsets[cset]
+        best = int(pick[int(np.argmax(scorer.q_values({**nxt, **subset})))])
+        out[i] = np.float32(gamma2 * env.best_final_reward_after_temporary(int(i), best))
     return out, temporary
 
 
