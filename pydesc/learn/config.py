@@ -156,6 +156,11 @@ class TrainConfig:
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ConfigError(f"invalid config `{name}`: expected a positive integer, got {v!r}")
 
+        def non_negative(name: str) -> None:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise ConfigError(f"invalid config `{name}`: expected an integer >= 0, got {v!r}")
+
         def fraction(name: str) -> None:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int | float) or not 0.0 <= v <= 1.0:
@@ -187,24 +192,10 @@ class TrainConfig:
                 "invalid config `place_labels`: 'terminal' is for the multi-step environment only "
                 "(two-step runs label every place with 'all')"
             )
-        if (
-            isinstance(self.hindsight_grasps, bool)
-            or not isinstance(self.hindsight_grasps, int)
-            or self.hindsight_grasps < 0
-        ):
-            raise ConfigError(
-                f"invalid config `hindsight_grasps`: expected an integer >= 0, got {self.hindsight_grasps!r}"
-            )
+        non_negative("hindsight_grasps")
         if self.hindsight_grasps and self.place_labels != "all":
             raise ConfigError("invalid config `hindsight_grasps`: needs place_labels = 'all'")
-        if (
-            isinstance(self.temporary_labels, bool)
-            or not isinstance(self.temporary_labels, int)
-            or self.temporary_labels < 0
-        ):
-            raise ConfigError(
-                f"invalid config `temporary_labels`: expected an integer >= 0, got {self.temporary_labels!r}"
-            )
+        non_negative("temporary_labels")
         if self.temporary_labels and self.place_labels != "terminal":
             raise ConfigError("invalid config `temporary_labels`: needs place_labels = 'terminal'")
         if self.grasp_targets not in GRASP_TARGETS:
