@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -251,6 +253,23 @@ def two_bottles(scene) -> SettledScene:
         kind="clutter", models=scene.models * 2, poses=np.stack([scene.poses[0], second]), seed=0,
         at_rest=True, steps=0,
     )  # fmt: skip
+
+
+def test_a_scene_collision_world_dies_with_its_scene(two_bottles):
+    import gc
+    import weakref
+
+    from pydesc.sim.collision import _CACHE
+
+    scene = replace(two_bottles, seed=1)  # a scene only this test holds
+    world = weakref.ref(scene_collision(scene))
+    gone = weakref.ref(scene)
+    assert world() is not None and len(_CACHE) >= 1
+    del scene
+    gc.collect()
+    # The cache must not keep the scene (nor its BVHs) alive: multi-step episodes make a scene
+    # per sensing, and rollout workers grew by gigabytes when it did.
+    assert gone() is None and world() is None
 
 
 def test_object_and_hand_collisions_name_the_bodies(two_bottles):

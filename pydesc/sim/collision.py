@@ -100,7 +100,9 @@ class SceneCollision:
     """fcl collision world of one settled scene: the table and every object at its settled pose."""
 
     def __init__(self, scene: SettledScene, physics: PhysicsConfig = PhysicsConfig()) -> None:
-        self.scene = scene
+        # No reference to ``scene`` is kept: the cache below is keyed weakly by the scene, and a
+        # value that holds its own key keeps both alive forever (every scene's BVHs leaked, about
+        # 1.7 MB per multi-step episode: rollout workers grew by ~0.4 GB a minute).
         self.physics = physics
         self._geometries = [_bvh(m) for m in scene.models]
         self._objects = [
