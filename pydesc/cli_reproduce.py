@@ -78,12 +78,10 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def _regrasp_out(run_name: str, rounds: int | None, temporary_labels: int | None = None) -> str:
     """``results/regrasp``, ``results/regrasp-lv``; ``-r<rounds>`` added for a non-preset length,
-    ``-tl<N>`` for temporary-place labels."""
-    return (
-        f"results/{run_name.removeprefix('mug-')}"
-        + ("" if rounds is None else f"-r{rounds}")
-        + ("" if temporary_labels is None else f"-tl{temporary_labels}")
-    )
+    ``-tl<N>`` for temporary-place labels (the run folder's suffix)."""
+    from pydesc.reproduce.training import variant_suffix
+
+    return f"results/{run_name.removeprefix('mug-')}" + variant_suffix(rounds, temporary_labels)
 
 
 def add_reproduce(sub) -> None:
@@ -128,8 +126,9 @@ def add_reproduce(sub) -> None:
         type=int,
         default=None,
         metavar="N",
-        help="regrasp: label every good temporary place with the best Q of N next grasp candidates "
-        "(ours; own run folder <run>-tl<N>-s<seed>, results/<run>-tl<N>)",
+        help="regrasp: label every good temporary place by a simulated lookahead over the network's "
+        "first choice of N next grasp candidates (ours; own run folder <run>-tl<N>-s<seed>, "
+        "results/<run>-tl<N>)",
     )
     p.add_argument("--seeds", default="0,1,2", help="curves: training seeds (default 0,1,2)")
     p.add_argument("--curve-runs", default="bottle-isolation,mug-isolation", help="curves: standard runs")

@@ -238,6 +238,8 @@ class _Episode:
     after_temporary: dict[bytes, _Sensing | None] = field(default_factory=dict)
     """Hypothetical sensings after the held grasp's good temporary places, by resting pose
     (:meth:`MultiStepEnv.temporary_place_observation`); cleared by each new grasp."""
+    sensing_after_place: dict[int, _Sensing | None] = field(default_factory=dict)
+    """The same sensings by place index (for :meth:`MultiStepEnv.best_final_reward_after_temporary`)."""
 
 
 class MultiStepEnv:
@@ -340,7 +342,7 @@ class MultiStepEnv:
                 ep.after_temporary[key] = self._sense(scene, rng)[0]
         except SimulationError:
             return None
-        current = ep.after_temporary[key]
+        current = ep.sensing_after_place[i] = ep.after_temporary[key]
         if current is None:
             return None
         state = _state_vector((False, True, False, False), ep.actions / self.config.max_actions, slot)
@@ -369,8 +371,7 @@ class MultiStepEnv:
         out = self._place_outcome(ep, i, ep.held)
         if not out.success or ep.actions + 3 > self.config.max_actions:  # place, grasp, final place
             return 0.0
-        scene = self._scene_after_temporary(ep, i, ep.held, out)
-        current = ep.after_temporary.get(np.round(scene.poses[ep.held.object_index], 6).tobytes())
+        current = ep.sensing_after_place.get(i)
         if current is None:
             raise RuntimeError(
                 "MultiStepEnv.best_final_reward_after_temporary: no observation after this place "
@@ -553,7 +554,7 @@ class MultiStepEnv:
         out = replace(out, T_hand_object=nearest_rigid(out.T_hand_object))
         ep.held, ep.held_descriptor = out, ep.current.descriptors[index]
         ep.on_table_after_temporary, ep.phase = False, PHASE_PLACE
-        ep.after_temporary = {}
+        ep.after_temporary, ep.sensing_after_place = {}, {}
         return self._observation(), 0.0, False, False, info
 
     def _place_outcome(self, ep: _Episode, index: int, held: GraspOutcome) -> PlaceOutcome:

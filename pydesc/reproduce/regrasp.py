@@ -51,8 +51,6 @@ def reproduce_regrasp(
     out = Path(out_dir)
     if rounds is not None and rounds < 1:
         raise ValueError(f"invalid argument `rounds`: {rounds}; want at least 1 training round")
-    if temporary_labels is not None and (isinstance(temporary_labels, bool) or temporary_labels < 0):
-        raise ValueError(f"invalid argument `temporary_labels`: {temporary_labels!r}; want an integer >= 0")
     # Another round count or temporary-place labelling than the preset's trains into its own
     # folder (``<run>-r<rounds>-tl<N>-s<seed>``, :func:`~pydesc.reproduce.training.run_folder`).
     changes: dict[str, Any] = {} if rounds is None else {"rounds": rounds}
@@ -113,7 +111,7 @@ def reproduce_regrasp(
         f"Multi-step mugs in isolation (run `{run_name}`, {spec.descriptor_volume} descriptor volume, "
         f"{run.config.rounds} training rounds"
         + (
-            f", good temporary places labelled with the best of {run.config.temporary_labels} next grasps"
+            f", good temporary places labelled by a lookahead over {run.config.temporary_labels} next grasps"
             if run.config.temporary_labels
             else ""
         )

@@ -32,6 +32,7 @@ __all__ = [
     "run_config",
     "run_folder",
     "run_spec",
+    "variant_suffix",
 ]
 
 
@@ -139,9 +140,19 @@ def run_folder(name: str, preset_name: str, runs_dir: str | Path, seed: int, con
     (``temporary_labels``), so such a run and the standard one sit side by side (a folder holding
     another config is refused, never overwritten)."""
     standard = run_config(name, preset_name, seed)
-    rounds = "" if config.rounds == standard.rounds else f"-r{config.rounds}"
-    labels = "" if config.temporary_labels == standard.temporary_labels else f"-tl{config.temporary_labels}"
-    return Path(runs_dir) / f"{name}{rounds}{labels}-s{seed}"
+    suffix = variant_suffix(
+        None if config.rounds == standard.rounds else config.rounds,
+        None if config.temporary_labels == standard.temporary_labels else config.temporary_labels,
+    )
+    return Path(runs_dir) / f"{name}{suffix}-s{seed}"
+
+
+def variant_suffix(rounds: int | None, temporary_labels: int | None) -> str:
+    """``-r<rounds>`` and ``-tl<N>`` for the values given (None: the preset's), in that order: the
+    name part that sets a non-standard run's folder, and its results folder, apart."""
+    return ("" if rounds is None else f"-r{rounds}") + (
+        "" if temporary_labels is None else f"-tl{temporary_labels}"
+    )
 
 
 def find_trained(
