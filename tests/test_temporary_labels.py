@@ -121,11 +121,96 @@ def test_each_label_is_the_lookahead_of_the_next_grasp_the_network_ranks_first()
         if k > 1000:  # every candidate ranked: the label is the greedy grasp's, played out
             for i in np.flatnonzero(mask):
                 # The sensing is memoized for the held grasp: any rng gives the one labelled.
-                nxt = env.temporary_place_observation(int(i), np.random.default_rng(9))
-                greedy = int(np.argmax(scorer.q_values(nxt)))
+                nxt = env.temporary_place_observation(int(i), np.random.default_rng(9), describe=k)
+                assert len(nxt["candidate_indices"]) == len(nxt["action_vectors"]) == len(nxt["grasp_poses"])
+                greedy = int(nxt["candidate_indices"][int(np.argmax(scorer.q_values(nxt)))])
                 assert labels[i] == np.float32(
                     gamma**2 * env.best_final_reward_after_temporary(int(i), greedy)
                 )
+
+
+def test_describing_only_the_ranked_candidates_gives_the_images_of_describing_them_all():
+    env = make("multi-step-isolation", **ENV)
+    _held(env)
+    i = _good_temporary(env)[0]
+    rng = np.random.default_rng(4)
+    full = env.temporary_place_observation(i, copy.deepcopy(rng))
+    part = env.temporary_place_observation(i, rng, describe=7)
+    assert "candidate_indices" not in full and full["action_images"].shape[0] > 7
+    pick = part["candidate_indices"]
+    assert len(pick) == 7 and np.all(np.diff(pick) > 0)  # sorted, no repeats
+    # The same sensing (seeds drawn first), and the images of those candidates, bit for bit.
+    assert np.array_equal(part["cloud_points"], full["cloud_points"])
+    assert np.array_equal(part["action_images"], full["action_images"][pick])
+    assert np.array_equal(part["action_vectors"], full["action_vectors"][pick])
+    assert np.array_equal(part["grasp_poses"], full["grasp_poses"][pick])
+    assert np.array_equal(part["state_image"], full["state_image"])
+    # More than there are: every candidate, in order.
+    _held(env)
+    every = env.temporary_place_observation(i, np.random.default_rng(4), describe=10**6)
+    assert np.array_equal(every["candidate_indices"], np.arange(len(full["action_vectors"])))
+    assert np.array_equal(every["action_images"], full["action_images"])
+    for bad in (0, -3, 2.5, True, "7"):
+        with pytest.raises(ValueError, match="describe must be a positive integer"):
+            env.temporary_place_observation(i, rng, describe=bad)
+
+
+def _labels_describing_every_candidate(env, rewards, taken, spec, scorer, rng):
+    """The labeller before it described only the ranked candidates (as the run of 2026-12-21
+    trained): describe all, then draw the ones to rank with the same stream."""
+    out, subsets = rewards.copy(), {}
+    for i in np.flatnonzero(np.isnan(rewards)):
+        if i == taken:
+            continue
+        nxt = env.temporary_place_observation(int(i), rng)
+        if nxt is None:
+            out[i] = 0.0
+            continue
+        if id(nxt["action_images"]) not in subsets:
+            n = len(nxt["action_vectors"])
+            subsets[id(nxt["action_images"])] = np.sort(
+                rng.choice(n, size=min(spec.temporary_labels, n), replace=False)
+            )
+        pick = subsets[id(nxt["action_images"])]
+        part = {
+            "action_images": np.ascontiguousarray(nxt["action_images"][pick]),
+            "action_vectors": nxt["action_vectors"][pick],
+        }
+        best = int(pick[int(np.argmax(scorer.q_values({**nxt, **part})))])
+        out[i] = np.float32(spec.gamma**2 * env.best_final_reward_after_temporary(int(i), best))
+    return out
+
+
+@pytest.mark.parametrize("k", [2, 16])
+def test_the_labels_are_those_of_describing_every_candidate_then_ranking_a_random_few(k, monkeypatch):
+    env, scorer = make("multi-step-isolation", **ENV), _scorer()
+    spec = UnitSpec("multi-step-isolation", "{}", 0, 1, 0.0, temporary_labels=k, gamma=0.98)
+    compared = 0
+    for seed in (SCENE, SCENE + 1):
+        _held(env, seed)
+        rewards = env.terminal_place_rewards()
+        good = [int(i) for i in np.flatnonzero(np.isnan(rewards))]
+        if len(good) < 2:
+            continue
+        # Both sense the held grasp's places afresh (memoized per ``describe``), from equal streams;
+        # the grasps they play out are recorded, since most labels are 0 either way.
+        played: list[tuple[int, int]] = []
+        lookahead = env.best_final_reward_after_temporary
+
+        def recorded(index: int, grasp: int, played=played, lookahead=lookahead) -> float:
+            played.append((index, grasp))
+            return lookahead(index, grasp)
+
+        monkeypatch.setattr(env, "best_final_reward_after_temporary", recorded)
+        labels, _ = _temporary_labels(env, rewards, good[0], spec, scorer, np.random.default_rng(seed))
+        ours, played[:] = list(played), []
+        reference = _labels_describing_every_candidate(
+            env, rewards, good[0], spec, scorer, np.random.default_rng(seed)
+        )
+        assert ours == played and len(ours) > 0
+        assert np.array_equal(labels, reference, equal_nan=True)
+        compared += len(good) - 1
+    assert compared > 0
 
 
 def test_the_lookahead_is_what_playing_the_place_the_grasp_and_the_best_final_place_gives():

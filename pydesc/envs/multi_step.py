@@ -217,6 +217,9 @@ class _Sensing:
     grasp_oracle: GraspOracle
     place_oracle: PlaceOracle
     box_checker: BoxPlaceChecker
+    described: NDArray[np.int64] | None = None
+    """The candidates ``descriptors`` (and ``grasp_afterstates``) are of, when not all of them
+    (the lookahead's sensings, :meth:`MultiStepEnv.temporary_place_observation`)."""
 
 
 @dataclass
@@ -235,9 +238,9 @@ class _Episode:
     on_table_after_temporary: bool = False
     in_box: bool = False
     temporary_places: int = 0
-    after_temporary: dict[bytes, _Sensing | None] = field(default_factory=dict)
-    """Hypothetical sensings after the held grasp's good temporary places, by resting pose
-    (:meth:`MultiStepEnv.temporary_place_observation`); cleared by each new grasp."""
+    after_temporary: dict[tuple[bytes, int | None], _Sensing | None] = field(default_factory=dict)
+    """Hypothetical sensings after the held grasp's good temporary places, by resting pose and
+    ``describe`` (:meth:`MultiStepEnv.temporary_place_observation`); cleared by each new grasp."""
     sensing_after_place: dict[int, _Sensing | None] = field(default_factory=dict)
     """The same sensings by place index (for :meth:`MultiStepEnv.best_final_reward_after_temporary`)."""
 
@@ -316,7 +319,9 @@ class MultiStepEnv:
                 rewards[i] = 0.0
         return rewards
 
-    def temporary_place_observation(self, index: int, rng: np.random.Generator) -> dict[str, Any] | None:
+    def temporary_place_observation(
+        self, index: int, rng: np.random.Generator, describe: int | None = None
+    ) -> dict[str, Any] | None:
         """The grasp-phase observation that good temporary place ``index`` of the held grasp would
         lead to (privileged; for hindsight labels of temporary places): the object where that place
         leaves it, re-sensed and its candidates re-sampled with seeds drawn from ``rng`` (not the
@@ -324,10 +329,21 @@ class MultiStepEnv:
         episode would end instead — the place fails, it is the last action, nothing is sensed
         there, or the simulation blows up. Places that leave the object at the same pose (in
         ``static`` mode every height of one hand family that works) share one sensing; the episode
-        is not changed."""
+        is not changed.
+
+        ``describe = k`` gives only ``k`` of the candidates (all when there are fewer), drawn from
+        ``rng`` right after they are sampled, sorted: only they are rendered (rendering every
+        candidate was half the lookahead's time). ``obs["candidate_indices"]`` then holds their
+        indices among all candidates, which :meth:`best_final_reward_after_temporary` takes."""
         ep = self._ep()
         if ep.phase != PHASE_PLACE or ep.held is None:
             raise RuntimeError("MultiStepEnv.temporary_place_observation: only while an object is held")
+        positive = isinstance(describe, int | np.integer) and not isinstance(describe, bool) and describe > 0
+        if describe is not None and not positive:
+            raise ValueError(
+                "MultiStepEnv.temporary_place_observation: describe must be a positive integer or "
+                f"None, got {describe!r}"
+            )
         i = _check_action(index, len(ep.place_ids), "place")
         slot = int(ep.place_ids[i])
         if slot >= N_TEMPORARY:
@@ -337,9 +353,9 @@ class MultiStepEnv:
             if not out.success or ep.actions + 1 >= self.config.max_actions:
                 return None
             scene = self._scene_after_temporary(ep, i, ep.held, out)
-            key = np.round(scene.poses[ep.held.object_index], 6).tobytes()
+            key = (np.round(scene.poses[ep.held.object_index], 6).tobytes(), describe)
             if key not in ep.after_temporary:
-                ep.after_temporary[key] = self._sense(scene, rng)[0]
+                ep.after_temporary[key] = self._sense(scene, rng, describe)[0]
         except SimulationError:
             return None
         current = ep.sensing_after_place[i] = ep.after_temporary[key]
@@ -347,7 +363,7 @@ class MultiStepEnv:
             return None
         state = _state_vector((False, True, False, False), ep.actions / self.config.max_actions, slot)
         assert ep.held_descriptor is not None
-        return self._observation_dict(
+        obs = self._observation_dict(
             ep,
             current,
             PHASE_GRASP,
@@ -356,6 +372,10 @@ class MultiStepEnv:
             current.descriptors,
             current.grasp_afterstates,
         )
+        if current.described is not None:
+            obs["grasp_poses"] = readonly(current.candidates.poses[current.described])
+            obs["candidate_indices"] = current.described
+        return obs
 
     def best_final_reward_after_temporary(self, index: int, grasp: int) -> float:
         """The best reward a final place gives (1 = upright into the box) when, after good temporary
@@ -465,13 +485,30 @@ class MultiStepEnv:
         return obs, reward, terminated, truncated, info
 
     # ------------------------------------------------------------------ internals
-    def _sense(self, scene: SettledScene, rng: np.random.Generator) -> tuple[_Sensing | None, str]:
+    def _sense(
+        self, scene: SettledScene, rng: np.random.Generator, describe: int | None = None
+    ) -> tuple[_Sensing | None, str]:
+        """``describe = k``: only ``k`` random candidates (from ``rng``, after the seeds) get
+        descriptors; ``_Sensing.described`` names them."""
         cfg = self.config
         sense_seed, candidate_seed = (int(s) for s in rng.integers(1 << 62, size=2))
+        described: list[NDArray[np.int64]] = []
+
+        def pick(n: int) -> NDArray[np.int64]:
+            assert describe is not None
+            described.append(np.sort(rng.choice(n, size=min(describe, n), replace=False)))
+            return described[0]
+
         try:
             sensed = sense_scene(scene, cfg.sensing, seed=sense_seed, physics=cfg.scene.physics)
             candidates, descriptors = describe_grasps(
-                sensed, cfg.candidates, cfg.n_samples, cfg.descriptor, self._dtype, candidate_seed
+                sensed,
+                cfg.candidates,
+                cfg.n_samples,
+                cfg.descriptor,
+                self._dtype,
+                candidate_seed,
+                subset=None if describe is None else pick,
             )
         except GeometryError:
             return None, "nothing visible or no grasp candidates"
@@ -479,7 +516,7 @@ class MultiStepEnv:
             return None, "no grasp candidates"
         if self._zero_image is None:
             self._zero_image = readonly(np.zeros(descriptors.shape[1:], descriptors.dtype))
-        after = np.zeros((len(candidates), ACTION_DIM), np.float32)
+        after = np.zeros((len(descriptors), ACTION_DIM), np.float32)
         after[:, 0] = 1.0
         return (
             _Sensing(
@@ -491,6 +528,7 @@ class MultiStepEnv:
                 grasp_oracle=GraspOracle(scene, cfg.grasp),
                 place_oracle=PlaceOracle(scene, cfg.place),
                 box_checker=BoxPlaceChecker(scene, cfg.box, cfg.place, static_walls=cfg.static_box_walls),
+                described=readonly(described[0]) if described else None,
             ),
             "",
         )

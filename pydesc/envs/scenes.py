@@ -8,7 +8,7 @@ episode needs as one read-only :class:`SceneData`.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -129,14 +129,30 @@ def describe_grasps(
     descriptor: DescriptorConfig,
     dtype: type,
     seed: int,
+    subset: Callable[[int], NDArray[np.int64]] | None = None,
 ) -> tuple[GraspCandidates, NDArray[Any]]:
     """Grasp candidates sampled on ``sensed`` and their descriptors ``(M, C, R, R)``, both read-only.
-    Raises :class:`pydesc.GeometryError` when the sampler cannot run on the cloud."""
+    ``subset(M)``, when given, names the candidates (sorted indices) that get a descriptor — all
+    ``M`` are still returned, the images are those of the subset only (rendering is most of the
+    cost of a sensing). Raises :class:`pydesc.GeometryError` when the sampler cannot run on the
+    cloud."""
     found = sample_grasp_candidates(sensed.cloud, replace(candidates, n_samples=n_samples), seed=seed)
     if len(found) == 0:
         return found, np.zeros((0, descriptor.channels, descriptor.resolution, descriptor.resolution), dtype)
     grid = occupancy_grid(sensed.views, sensed.cloud, descriptor) if descriptor.unknown_space else None
-    images = render_descriptors(sensed.cloud, found.poses, descriptor, grid, dtype=dtype)
+    if subset is None:
+        images = render_descriptors(sensed.cloud, found.poses, descriptor, grid, dtype=dtype)
+    else:
+        pick = subset(len(found))
+        # The renderer draws a hand's 180° twin, emitted right after it, by mirroring the hand's
+        # pass (a few pixels differ from drawing it directly), so each picked candidate is drawn
+        # with its pair, as when every candidate is: the same images, bit for bit.
+        pairs = np.arange(len(found)) ^ 1
+        if len(found) % 2 or not np.array_equal(found.is_twin, pairs < np.arange(len(found))):
+            raise RuntimeError("describe_grasps: the sampler did not return hand/twin pairs")
+        drawn = np.unique(np.concatenate([pick, pairs[pick]]))
+        images = render_descriptors(sensed.cloud, found.poses[drawn], descriptor, grid, dtype=dtype)
+        images = images[np.searchsorted(drawn, pick)]
     readonly(found.poses)
     return found, readonly(images)
 

@@ -299,29 +299,18 @@ def _temporary_labels(  # noqa: PLR0913
     (mean label 0.03 → 0.73 in four rounds, probe 0.55 → 0.00; BENCHMARKS.md)."""
     out = rewards.copy()
     temporary = np.zeros(len(rewards), bool)
-    subsets: dict[int, tuple[NDArray[Any], NDArray[np.int64], dict[str, Any]]] = {}  # per sensing
     gamma2 = spec.gamma * spec.gamma
     for i in np.flatnonzero(np.isnan(rewards)):
         if i == taken:
             continue
-        nxt = env.temporary_place_observation(int(i), rng)
+        # Only the candidates ranked are described; places that share a resting pose share them
+        # (the same arrays, so the scorer's feature cache, keyed by the image array, serves them).
+        nxt = env.temporary_place_observation(int(i), rng, describe=spec.temporary_labels)
         temporary[i] = True
         if nxt is None:
             out[i] = 0.0
             continue
-        cset = id(nxt["action_images"])
-        if cset not in subsets:
-            n = len(nxt["action_vectors"])
-            pick = np.sort(rng.choice(n, size=min(spec.temporary_labels, n), replace=False))
-            # The arrays stay alive in ``subsets``, so the scorer's feature cache (keyed by the
-            # image array) serves every place of the same sensing.
-            subset = {
-                "action_images": np.ascontiguousarray(nxt["action_images"][pick]),
-                "action_vectors": nxt["action_vectors"][pick],
-            }
-            subsets[cset] = (nxt["action_images"], pick, subset)
-        _, pick, subset = subsets[cset]
-        best = int(pick[int(np.argmax(scorer.q_values({**nxt, **subset})))])
+        best = int(nxt["candidate_indices"][int(np.argmax(scorer.q_values(nxt)))])
         out[i] = np.float32(gamma2 * env.best_final_reward_after_temporary(int(i), best))
     return out, temporary
 
