@@ -45,7 +45,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             episodes=args.episodes,
             seed=args.seed,
             train_seed=args.train_seed,
-            out_dir=args.out or _regrasp_out(args.regrasp_run, args.rounds, args.temporary_labels),
+            out_dir=args.out
+            or _regrasp_out(args.regrasp_run, args.rounds, args.temporary_labels, args.train_seed),
             run_name=args.regrasp_run,
             rounds=args.rounds,
             temporary_labels=args.temporary_labels,
@@ -76,12 +77,16 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
-def _regrasp_out(run_name: str, rounds: int | None, temporary_labels: int | None = None) -> str:
+def _regrasp_out(
+    run_name: str, rounds: int | None, temporary_labels: int | None = None, train_seed: int = 0
+) -> str:
     """``results/regrasp``, ``results/regrasp-lv``; ``-r<rounds>`` added for a non-preset length,
-    ``-tl<N>`` for temporary-place labels (the run folder's suffix)."""
+    ``-tl<N>`` for temporary-place labels (the run folder's suffix), ``-s<seed>`` for a training
+    seed other than 0 (so another seed's run never overwrites the committed result)."""
     from pydesc.reproduce.training import variant_suffix
 
-    return f"results/{run_name.removeprefix('mug-')}" + variant_suffix(rounds, temporary_labels)
+    seed = f"-s{train_seed}" if train_seed != 0 else ""
+    return f"results/{run_name.removeprefix('mug-')}" + variant_suffix(rounds, temporary_labels) + seed
 
 
 def add_reproduce(sub) -> None:
@@ -105,7 +110,12 @@ def add_reproduce(sub) -> None:
         "--episodes", type=int, default=300, help="test episodes per cell (default 300, the paper's)"
     )
     p.add_argument("--seed", type=int, default=0, help="evaluation seed (the test scenes)")
-    p.add_argument("--train-seed", type=int, default=0, help="training seed of the runs")
+    p.add_argument(
+        "--train-seed",
+        type=int,
+        default=0,
+        help="training seed of the runs (regrasp: other than 0 adds -s<seed> to the results folder)",
+    )
     p.add_argument("--categories", default="bottle,mug", help="table1: categories (default bottle,mug)")
     p.add_argument("--rows", default=",".join(TABLE1_ROWS), help="table1: rows to produce (default all)")
     p.add_argument("--place-mode", default="static", help="table1: static, physics or static,physics")

@@ -322,6 +322,13 @@ def test_temporary_labels_need_terminal_labels_and_get_their_own_run_folder():
     assert run_folder("mug-regrasp-lv", "laptop", "runs", 0, longer).name == "mug-regrasp-lv-r16-tl64-s0"
     standard = run_config("mug-regrasp-lv", "laptop")
     assert run_folder("mug-regrasp-lv", "laptop", "runs", 0, standard).name == "mug-regrasp-lv-s0"
+    # Results folders follow the run folders; another training seed never writes over seed 0's.
+    from pydesc.cli_reproduce import _regrasp_out
+
+    assert _regrasp_out("mug-regrasp-lv", None, 64) == "results/regrasp-lv-tl64"
+    assert _regrasp_out("mug-regrasp-lv", 16, None) == "results/regrasp-lv-r16"
+    assert _regrasp_out("mug-regrasp-lv", None, 64, train_seed=1) == "results/regrasp-lv-tl64-s1"
+    assert _regrasp_out("mug-regrasp", None, None) == "results/regrasp"
 
 
 def test_the_cli_names_the_missing_terminal_labels(tmp_path, capsys):
