@@ -7,7 +7,9 @@ float32 run folders'. This script evaluates every shipped network (or ``--names`
 Table 1's evaluation seed — and sets the result beside that cell's:
 
 * two-step networks: the Table 1 cell "trained in X, tested in X" of ``results/table1/static``;
-* multi-step networks: ``results/regrasp`` (standard volume) or ``results/regrasp-lv`` (LV).
+* multi-step networks: ``results/regrasp`` (standard volume) or ``results/regrasp-lv`` (LV), with
+  the run's ``-r<N>`` / ``-tl<N>`` suffix when it was trained for other rounds or with
+  temporary-place labels.
 
 Where the float32 evaluation's per-episode records are on this machine (the git-ignored
 ``episodes/`` folders beside those tables), the environment settings are taken from them, so both
@@ -39,7 +41,19 @@ def reference_of(meta: Any) -> dict[str, Any]:
     """Where the float32 figure of the network with ``meta`` (a WeightsMetadata) lives."""
     volume = meta.descriptor.volume
     if meta.kind == "multi-step":
-        folder = ROOT / "results" / ("regrasp-lv" if volume == "large" else "regrasp")
+        from pydesc.reproduce.training import run_config, variant_suffix
+
+        # A run trained for other rounds or with temporary-place labels has its own results
+        # folder (``-r<N>``, ``-tl<N>``), named from the config the weights were trained with.
+        name = "mug-regrasp-lv" if volume == "large" else "mug-regrasp"
+        trained, standard = meta.provenance.get("config", {}), run_config(name, "laptop")
+        rounds = trained.get("rounds", standard.rounds)
+        labels = trained.get("temporary_labels", standard.temporary_labels)
+        suffix = variant_suffix(
+            None if rounds == standard.rounds else rounds,
+            None if labels == standard.temporary_labels else labels,
+        )
+        folder = ROOT / "results" / (name.removeprefix("mug-") + suffix)
         return {
             "table": folder / "regrasp.json",
             "episodes": folder / "episodes" / "trained-regrasp.json",

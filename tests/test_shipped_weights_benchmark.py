@@ -60,3 +60,17 @@ def test_compare_records_counts_changed_actions_and_outcomes(script):
     ours[2] = ours[2] | {"env_seed": 99}
     with pytest.raises(ValueError, match="same scenes"):
         script.compare_records(ours, ref)
+
+
+def test_a_multi_step_network_is_set_beside_the_result_of_the_run_it_was_cut_from(script):
+    from pydesc.learn.weights import load_weights, shipped_weights
+
+    shipped = shipped_weights()
+    folders = {}
+    for name in ("mug-regrasp", "mug-regrasp-lv"):
+        _, meta = load_weights(shipped[name])
+        ref = script.reference_of(meta)
+        assert ref["cell"] == "regrasp" and ref["table"].is_file(), name
+        folders[name] = ref["table"].parent.name
+    # The shipped LV network is the temporary-label run's (its own results folder).
+    assert folders == {"mug-regrasp": "regrasp", "mug-regrasp-lv": "regrasp-lv-tl64"}
