@@ -43,6 +43,24 @@ def choices(path: Path) -> dict:
     }
 
 
+def print_summary(label: str, c: dict) -> None:
+    """The summary of :func:`choices` as markdown bullets under ``label``."""
+    print(f"**{label}**: {c['successes']}/{c['episodes']} successes")
+    print(
+        "- final place height (cm above the box floor) → chosen, successes: "
+        + ", ".join(f"{h} → {n}, {s}" for h, (n, s) in c["final_height_cm"].items())
+    )
+    print("- outcomes: " + ", ".join(f"{k} {v}" for k, v in c["outcomes"].items()))
+    print(
+        "- temporary places used → episodes: "
+        + ", ".join(f"{k} → {v}" for k, v in c["temporary_places"].items())
+    )
+    print(
+        "- by initial face (episodes, successes): "
+        + ", ".join(f"{k} {n}/{s}" for k, (n, s) in c["by_face"].items())
+    )
+
+
 def main(argv: list[str] | None = None) -> list[dict]:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("episodes", nargs="+", type=Path, help="per-episode JSON of a multi-step policy")
@@ -53,20 +71,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
             parser.error(f"{path}: no such file")
         c = choices(path)
         out.append(c)
-        print(f"**{path}**: {c['successes']}/{c['episodes']} successes")
-        print(
-            "- final place height (cm above the box floor) → chosen, successes: "
-            + ", ".join(f"{h} → {n}, {s}" for h, (n, s) in c["final_height_cm"].items())
-        )
-        print("- outcomes: " + ", ".join(f"{k} {v}" for k, v in c["outcomes"].items()))
-        print(
-            "- temporary places used → episodes: "
-            + ", ".join(f"{k} → {v}" for k, v in c["temporary_places"].items())
-        )
-        print(
-            "- by initial face (episodes, successes): "
-            + ", ".join(f"{k} {n}/{s}" for k, (n, s) in c["by_face"].items())
-        )
+        print_summary(str(path), c)
     return out
 
 
