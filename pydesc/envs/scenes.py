@@ -134,8 +134,8 @@ def describe_grasps(
     """Grasp candidates sampled on ``sensed`` and their descriptors ``(M, C, R, R)``, both read-only.
     ``subset(M)``, when given, names the candidates (sorted indices) that get a descriptor — all
     ``M`` are still returned, the images are those of the subset only (rendering every candidate
-    is about half the cost of a sensing). Raises :class:`pydesc.GeometryError` when the sampler cannot run on the
-    cloud."""
+    is about half the cost of a sensing). Raises :class:`pydesc.GeometryError` when the sampler
+    cannot run on the cloud."""
     found = sample_grasp_candidates(sensed.cloud, replace(candidates, n_samples=n_samples), seed=seed)
     if len(found) == 0:
         return found, np.zeros((0, descriptor.channels, descriptor.resolution, descriptor.resolution), dtype)
