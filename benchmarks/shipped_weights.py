@@ -41,19 +41,14 @@ def reference_of(meta: Any) -> dict[str, Any]:
     """Where the float32 figure of the network with ``meta`` (a WeightsMetadata) lives."""
     volume = meta.descriptor.volume
     if meta.kind == "multi-step":
-        from pydesc.reproduce.training import run_config, variant_suffix
+        from pydesc.learn.config import TrainConfig
+        from pydesc.reproduce.training import config_suffix
 
         # A run trained for other rounds or with temporary-place labels has its own results
         # folder (``-r<N>``, ``-tl<N>``), named from the config the weights were trained with.
         name = "mug-regrasp-lv" if volume == "large" else "mug-regrasp"
-        trained, standard = meta.provenance.get("config", {}), run_config(name, "laptop")
-        rounds = trained.get("rounds", standard.rounds)
-        labels = trained.get("temporary_labels", standard.temporary_labels)
-        suffix = variant_suffix(
-            None if rounds == standard.rounds else rounds,
-            None if labels == standard.temporary_labels else labels,
-        )
-        folder = ROOT / "results" / (name.removeprefix("mug-") + suffix)
+        trained = TrainConfig.from_dict(meta.provenance["config"])
+        folder = ROOT / "results" / (name.removeprefix("mug-") + config_suffix(name, "laptop", trained))
         return {
             "table": folder / "regrasp.json",
             "episodes": folder / "episodes" / "trained-regrasp.json",

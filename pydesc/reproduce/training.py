@@ -29,6 +29,7 @@ __all__ = [
     "TrainedRun",
     "ensure_trained",
     "find_trained",
+    "config_suffix",
     "run_config",
     "run_folder",
     "run_spec",
@@ -139,12 +140,17 @@ def run_folder(name: str, preset_name: str, runs_dir: str | Path, seed: int, con
     rounds than its preset's and ``-tl<N>`` for one with other temporary-place labels
     (``temporary_labels``), so such a run and the standard one sit side by side (a folder holding
     another config is refused, never overwritten)."""
+    return Path(runs_dir) / f"{name}{config_suffix(name, preset_name, config, seed)}-s{seed}"
+
+
+def config_suffix(name: str, preset_name: str, config: TrainConfig, seed: int = 0) -> str:
+    """The :func:`variant_suffix` of ``config`` against the standard run ``name`` of the preset:
+    ``-r<rounds>`` / ``-tl<N>`` for each value that differs from the standard one."""
     standard = run_config(name, preset_name, seed)
-    suffix = variant_suffix(
+    return variant_suffix(
         None if config.rounds == standard.rounds else config.rounds,
         None if config.temporary_labels == standard.temporary_labels else config.temporary_labels,
     )
-    return Path(runs_dir) / f"{name}{suffix}-s{seed}"
 
 
 def variant_suffix(rounds: int | None, temporary_labels: int | None) -> str:
