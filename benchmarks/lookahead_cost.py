@@ -15,6 +15,7 @@ import argparse
 import os
 import platform
 import time
+from typing import Any
 
 
 def held_grasps(env, scenes: int, wanted: int | None = None):
@@ -53,6 +54,7 @@ def lookahead_seconds(env, grasps, k: int, describe: int | None) -> tuple[float,
         env.step(g)
         rng = np.random.default_rng(seed)
         rewards = env.terminal_place_rewards()
+        subsets: dict[int, tuple[Any, Any, Any]] = {}
         t0 = time.perf_counter()
         for i in np.flatnonzero(np.isnan(rewards)):
             nxt = env.temporary_place_observation(int(i), rng, describe=describe)
@@ -60,13 +62,19 @@ def lookahead_seconds(env, grasps, k: int, describe: int | None) -> tuple[float,
             if nxt is None:
                 continue
             if describe is None:
-                n = len(nxt["action_vectors"])
-                pick = np.sort(rng.choice(n, size=min(k, n), replace=False))
-                part = {
-                    **nxt,
-                    "action_images": np.ascontiguousarray(nxt["action_images"][pick]),
-                    "action_vectors": nxt["action_vectors"][pick],
-                }
+                # As the previous labeller did: one draw and one subset array per sensing, kept
+                # alive so the scorer's feature cache (keyed by the image array) serves its places.
+                key = id(nxt["action_images"])
+                if key not in subsets:
+                    n = len(nxt["action_vectors"])
+                    chosen = np.sort(rng.choice(n, size=min(k, n), replace=False))
+                    subsets[key] = (
+                        nxt["action_images"],
+                        chosen,
+                        np.ascontiguousarray(nxt["action_images"][chosen]),
+                    )
+                _, pick, images = subsets[key]
+                part = {**nxt, "action_images": images, "action_vectors": nxt["action_vectors"][pick]}
             else:
                 pick, part = nxt["candidate_indices"], nxt
             if (seed, id(nxt["action_images"])) not in seen:  # one rendering per resting pose
