@@ -4,7 +4,9 @@ every candidate is described (``describe=None``, the labeller of the first looka
 when only the ranked ones are (``describe=k``, the labeller now). Both in the same process, on
 the same held grasps of the same scenes (mugs in isolation, the regrasp run's environment, the
 LV descriptor), each from a fresh environment so neither reuses the other's memoized sensings;
-the labels are the same either way (``tests/test_temporary_labels.py``).
+the labels are the same either way (``tests/test_temporary_labels.py``). Both are the library's
+own labellers: ``learn.episodes._temporary_labels`` and its reference
+``temporary_labels_describing_every_candidate``.
 
 Run:  python benchmarks/lookahead_cost.py [--scenes 12] [--k 64] [--threads 1]
 """
@@ -38,51 +40,42 @@ def held_grasps(env, scenes: int, wanted: int | None = None):
 
 
 def lookahead_seconds(env, grasps, k: int, describe: int | None) -> tuple[float, int, int]:
-    """Seconds for every good temporary place of each held grasp: sense there, rank ``k`` with
-    a fixed untrained network, play the first-ranked grasp and every final place."""
+    """Seconds to label every good temporary place of each held grasp (sense there, rank ``k``
+    with a fixed untrained network, play the first-ranked grasp and every final place), by the
+    training labeller (``describe=k``) or its every-candidate reference (``describe=None``); with
+    the number of places labelled and of candidate images rendered (one rendering per sensing)."""
     import numpy as np
     import torch
 
+    from pydesc.learn.episodes import UnitSpec, _temporary_labels, temporary_labels_describing_every_candidate
     from pydesc.learn.networks import MultiStepQNet
     from pydesc.learn.policy import QScorer, inference_copy
 
     torch.manual_seed(0)
     scorer = QScorer(inference_copy(MultiStepQNet()))
-    total, places, described, seen = 0.0, 0, 0, set()
+    spec = UnitSpec("multi-step-isolation", "{}", 0, 1, 0.0, temporary_labels=k, gamma=0.98)
+    labeller = temporary_labels_describing_every_candidate if describe is None else _temporary_labels
+    sensings: dict[int, Any] = {}  # kept alive, so their ids stay theirs
+    sense = env.temporary_place_observation
+
+    def counted(index: int, rng, describe: int | None = None):
+        nxt = sense(index, rng, describe=describe)
+        if nxt is not None:
+            sensings.setdefault(id(nxt["action_images"]), nxt)
+        return nxt
+
+    env.temporary_place_observation = counted
+    total, places, described = 0.0, 0, 0
     for seed, g in grasps:
         env.reset(seed=seed)
         env.step(g)
-        rng = np.random.default_rng(seed)
         rewards = env.terminal_place_rewards()
-        subsets: dict[int, tuple[Any, Any, Any]] = {}
         t0 = time.perf_counter()
-        for i in np.flatnonzero(np.isnan(rewards)):
-            nxt = env.temporary_place_observation(int(i), rng, describe=describe)
-            places += 1
-            if nxt is None:
-                continue
-            if describe is None:
-                # As the previous labeller did: one draw and one subset array per sensing, kept
-                # alive so the scorer's feature cache (keyed by the image array) serves its places.
-                key = id(nxt["action_images"])
-                if key not in subsets:
-                    n = len(nxt["action_vectors"])
-                    chosen = np.sort(rng.choice(n, size=min(k, n), replace=False))
-                    subsets[key] = (
-                        nxt["action_images"],
-                        chosen,
-                        np.ascontiguousarray(nxt["action_images"][chosen]),
-                    )
-                _, pick, images = subsets[key]
-                part = {**nxt, "action_images": images, "action_vectors": nxt["action_vectors"][pick]}
-            else:
-                pick, part = nxt["candidate_indices"], nxt
-            if (seed, id(nxt["action_images"])) not in seen:  # one rendering per resting pose
-                seen.add((seed, id(nxt["action_images"])))
-                described += len(nxt["action_vectors"])
-            best = int(pick[int(np.argmax(scorer.q_values(part)))])
-            env.best_final_reward_after_temporary(int(i), best)
+        _, labelled = labeller(env, rewards, -1, spec, scorer, np.random.default_rng(seed))
         total += time.perf_counter() - t0
+        places += int(labelled.sum())
+        described += sum(len(nxt["action_vectors"]) for nxt in sensings.values())
+        sensings.clear()
     return total, places, described
 
 

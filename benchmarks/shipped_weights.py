@@ -20,6 +20,9 @@ table's run (the table was re-made after the file was cut) shows up as many chan
 Writes ``--out`` (default ``results/shipped-weights``): ``shipped_weights.json`` and
 ``shipped_weights.md``; the shipped networks' own episodes go to ``episodes/`` (git-ignored) and are
 read back on a re-run (one evaluated network at a time, so an interrupted run keeps what it did).
+With ``--names``, the rows of the other networks already in ``--out``'s table are kept, when they
+were evaluated with the same episodes and seed from a file with the same SHA-256 as the one shipped
+now (a re-cut file drops its old row).
 
 Run:  python benchmarks/shipped_weights.py [--names mug-clutter,bottle-isolation] [--episodes 300]
 """
@@ -27,6 +30,7 @@ Run:  python benchmarks/shipped_weights.py [--names mug-clutter,bottle-isolation
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import platform
@@ -120,6 +124,25 @@ def compare_records(ours: list[dict[str, Any]], ref: list[dict[str, Any]]) -> di
     }
 
 
+def file_sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def earlier_rows(path: Path, episodes: int, seed: int, shipped: dict[str, Path]) -> dict[str, dict[str, Any]]:
+    """The rows of an earlier table at ``path`` that still describe the shipped files: same
+    episodes and seed, and the SHA-256 of the file shipped now (rows without one are dropped)."""
+    if not path.is_file():
+        return {}
+    doc = json.loads(path.read_text())
+    if doc.get("episodes") != episodes or doc.get("seed") != seed:
+        return {}
+    return {
+        r["name"]: r
+        for r in doc["networks"]
+        if r["name"] in shipped and r.get("weights_sha256") == file_sha256(shipped[r["name"]])
+    }
+
+
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser = argparse.ArgumentParser()
     parser.add_argument("--names", default=None, help="comma-separated shipped names (default all)")
@@ -141,7 +164,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     out = Path(args.out)
     machine = f"{platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}"
     print(f"machine: {machine}")
-    rows: list[dict[str, Any]] = []
+    kept = earlier_rows(out / "shipped_weights.json", args.episodes, args.seed, shipped)
+    rows_by_name: dict[str, dict[str, Any]] = {}
     for name in names:
         _, meta = load_weights(shipped[name])
         ref = reference_of(meta)
@@ -168,6 +192,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             "category": meta.category,
             "descriptor_volume": meta.descriptor.volume,
             "file_bytes": shipped[name].stat().st_size,
+            "weights_sha256": file_sha256(shipped[name]),
             "successes": cell.successes,
             "episodes": cell.episodes,
             "rate": cell.rate,
@@ -183,8 +208,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         if ref_records is not None:
             ours = json.loads((out / "episodes" / name / f"{policy.name}.json").read_text())["records"]
             row |= compare_records(ours, ref_records["records"])
-        rows.append(row)
+        rows_by_name[name] = row
         print(json.dumps(row))
+    # Every shipped network evaluated now or kept from the earlier table, in the shipped order.
+    rows = [rows_by_name.get(n) or kept[n] for n in shipped if n in rows_by_name or n in kept]
     document = {"machine": machine, "episodes": args.episodes, "seed": args.seed, "networks": rows}
     out.mkdir(parents=True, exist_ok=True)
     (out / "shipped_weights.json").write_text(json.dumps(document, indent=2) + "\n")

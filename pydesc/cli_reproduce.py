@@ -31,7 +31,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
                 episodes=args.episodes,
                 seed=args.seed,
                 train_seed=args.train_seed,
-                out_dir=args.out or "results/table1",
+                out_dir=args.out or _seeded("results/table1", args.train_seed),
                 jobs=args.jobs,
                 train=not args.no_train,
                 keep_cells=args.keep_cells,
@@ -64,16 +64,17 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         )
         print(f"learning curves written to {args.out or 'results/curves'}")
     else:
+        extensions_out = args.out or _seeded("results/extensions", args.train_seed)
         reproduce.reproduce_extensions(
             unseen_runs=_csv(args.unseen_runs),
             channels=not args.no_channels,
             episodes=args.episodes,
             seed=args.seed,
             train_seed=args.train_seed,
-            out_dir=args.out or "results/extensions",
+            out_dir=extensions_out,
             **common,
         )
-        print((Path(args.out or "results/extensions") / "extensions.md").read_text())
+        print((Path(extensions_out) / "extensions.md").read_text())
     return 0
 
 
@@ -85,8 +86,15 @@ def _regrasp_out(
     seed other than 0 (so another seed's run never overwrites the committed result)."""
     from pydesc.reproduce.training import variant_suffix
 
-    seed = f"-s{train_seed}" if train_seed != 0 else ""
-    return f"results/{run_name.removeprefix('mug-')}" + variant_suffix(rounds, temporary_labels) + seed
+    return _seeded(
+        f"results/{run_name.removeprefix('mug-')}" + variant_suffix(rounds, temporary_labels), train_seed
+    )
+
+
+def _seeded(results_dir: str, train_seed: int) -> str:
+    """A default results folder, with ``-s<seed>`` added for a training seed other than 0: the
+    committed results are seed 0's, and another seed's runs must not overwrite them."""
+    return results_dir + (f"-s{train_seed}" if train_seed != 0 else "")
 
 
 def add_reproduce(sub) -> None:
@@ -114,7 +122,7 @@ def add_reproduce(sub) -> None:
         "--train-seed",
         type=int,
         default=0,
-        help="training seed of the runs (regrasp: other than 0 adds -s<seed> to the results folder)",
+        help="training seed of the runs (other than 0 adds -s<seed> to the default results folder)",
     )
     p.add_argument("--categories", default="bottle,mug", help="table1: categories (default bottle,mug)")
     p.add_argument("--rows", default=",".join(TABLE1_ROWS), help="table1: rows to produce (default all)")

@@ -116,6 +116,20 @@ def test_reproduce_cli_tiny_table_and_bad_rows(tmp_path, capsys):
     assert "rows" in capsys.readouterr().err
 
 
+def test_another_training_seed_never_writes_into_the_committed_table(tmp_path, monkeypatch, capsys):
+    # The default results folders hold seed 0's committed results: --train-seed 1 adds -s1.
+    monkeypatch.chdir(tmp_path)
+    args = ["reproduce", "table1", "--preset", "tiny", "--categories", "mug", "--rows", "random"]
+    args += ["--episodes", "2", "--runs", "r", "--no-progress", "--train-seed", "1"]
+    assert main(args) == 0
+    assert (tmp_path / "results" / "table1-s1" / "static" / "table1.json").is_file()
+    assert not (tmp_path / "results" / "table1").exists()
+    from pydesc.cli_reproduce import _seeded
+
+    assert _seeded("results/extensions", 0) == "results/extensions"
+    assert _seeded("results/extensions", 2) == "results/extensions-s2"
+
+
 def test_regrasp_curves_and_extensions_write_their_files(tmp_path):
     from pydesc.reproduce import reproduce_curves, reproduce_extensions, reproduce_regrasp
     from pydesc.reproduce.extensions import UNSEEN_SEEDS

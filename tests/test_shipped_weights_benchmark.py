@@ -34,6 +34,30 @@ def test_evaluates_a_shipped_network_beside_its_table_cell(script, tmp_path):
     assert again["read_back"] and again["successes"] == row["successes"]
 
 
+def test_names_keeps_the_other_rows_of_the_same_files(script, tmp_path):
+    out = tmp_path / "shipped"
+    common = ["--episodes", "2", "--out", str(out), "--no-progress"]
+    script.main(["--names", "mug-isolation", *common])
+    doc = script.main(["--names", "bottle-isolation", *common])
+    # Shipped (sorted) order; the mug row is the earlier evaluation's, unchanged.
+    assert [r["name"] for r in doc["networks"]] == ["bottle-isolation", "mug-isolation"]
+    assert "`mug-isolation`" in (out / "shipped_weights.md").read_text()
+    # A row whose file has since changed (another SHA-256) is dropped, as is one of other episodes.
+    saved = json.loads((out / "shipped_weights.json").read_text())
+    saved["networks"][1]["weights_sha256"] = "0" * 64
+    (out / "shipped_weights.json").write_text(json.dumps(saved))
+    doc = script.main(["--names", "bottle-isolation", *common])
+    assert [r["name"] for r in doc["networks"]] == ["bottle-isolation"]
+    assert [r["name"] for r in script.main(["--names", "mug-isolation", *common])["networks"]] == [
+        "bottle-isolation",
+        "mug-isolation",
+    ]
+    fewer = ["--episodes", "1", "--out", str(out), "--no-progress"]
+    assert [r["name"] for r in script.main(["--names", "mug-isolation", *fewer])["networks"]] == [
+        "mug-isolation"
+    ]
+
+
 def test_unknown_name_is_refused(script, tmp_path):
     with pytest.raises(SystemExit):
         script.main(["--names", "no-such-network", "--out", str(tmp_path)])

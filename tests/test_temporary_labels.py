@@ -15,7 +15,12 @@ import torch
 from pydesc.envs import make
 from pydesc.envs.multi_step import N_STATE_FLAGS, N_TEMPORARY, STATE_DIM
 from pydesc.learn.config import ConfigError, preset
-from pydesc.learn.episodes import UnitSpec, _temporary_labels, run_unit
+from pydesc.learn.episodes import (
+    UnitSpec,
+    _temporary_labels,
+    run_unit,
+    temporary_labels_describing_every_candidate,
+)
 from pydesc.learn.networks import MultiStepQNet
 from pydesc.learn.policy import QScorer, inference_copy
 from pydesc.learn.sarsa import Trainer
@@ -155,32 +160,6 @@ def test_describing_only_the_ranked_candidates_gives_the_images_of_describing_th
             env.temporary_place_observation(i, rng, describe=bad)
 
 
-def _labels_describing_every_candidate(env, rewards, taken, spec, scorer, rng):
-    """The labeller before it described only the ranked candidates (as the run of 2026-12-21
-    trained): describe all, then draw the ones to rank with the same stream."""
-    out, subsets = rewards.copy(), {}
-    for i in np.flatnonzero(np.isnan(rewards)):
-        if i == taken:
-            continue
-        nxt = env.temporary_place_observation(int(i), rng)
-        if nxt is None:
-            out[i] = 0.0
-            continue
-        if id(nxt["action_images"]) not in subsets:
-            n = len(nxt["action_vectors"])
-            subsets[id(nxt["action_images"])] = np.sort(
-                rng.choice(n, size=min(spec.temporary_labels, n), replace=False)
-            )
-        pick = subsets[id(nxt["action_images"])]
-        part = {
-            "action_images": np.ascontiguousarray(nxt["action_images"][pick]),
-            "action_vectors": nxt["action_vectors"][pick],
-        }
-        best = int(pick[int(np.argmax(scorer.q_values({**nxt, **part})))])
-        out[i] = np.float32(spec.gamma**2 * env.best_final_reward_after_temporary(int(i), best))
-    return out
-
-
 @pytest.mark.parametrize("k", [2, 16])
 def test_the_labels_are_those_of_describing_every_candidate_then_ranking_a_random_few(k, monkeypatch):
     env, scorer = make("multi-step-isolation", **ENV), _scorer()
@@ -204,7 +183,7 @@ def test_the_labels_are_those_of_describing_every_candidate_then_ranking_a_rando
         monkeypatch.setattr(env, "best_final_reward_after_temporary", recorded)
         labels, _ = _temporary_labels(env, rewards, good[0], spec, scorer, np.random.default_rng(seed))
         ours, played[:] = list(played), []
-        reference = _labels_describing_every_candidate(
+        reference, _ = temporary_labels_describing_every_candidate(
             env, rewards, good[0], spec, scorer, np.random.default_rng(seed)
         )
         assert ours == played and len(ours) > 0

@@ -315,6 +315,42 @@ def _temporary_labels(  # noqa: PLR0913
     return out, temporary
 
 
+def temporary_labels_describing_every_candidate(  # noqa: PLR0913
+    env, rewards: NDArray[np.float32], taken: int, spec: UnitSpec, scorer: QScorer, rng: np.random.Generator
+) -> tuple[NDArray[np.float32], NDArray[np.bool_]]:
+    """Reference for :func:`_temporary_labels`: the labeller before it described only the ranked
+    candidates (the first lookahead run, 2026-12-21, trained with it). It describes every candidate
+    after each good temporary place, then draws the ``spec.temporary_labels`` to rank from the same
+    stream; one drawn subset per sensing, so the scorer's feature cache serves the places that
+    share it, as it did. Same labels and same grasps played (the differential test); kept as the
+    baseline of ``benchmarks/lookahead_cost.py``."""
+    out = rewards.copy()
+    temporary = np.zeros(len(rewards), bool)
+    gamma2 = spec.gamma * spec.gamma
+    subsets: dict[int, tuple[Any, NDArray[np.intp], NDArray[Any], NDArray[Any]]] = {}
+    for i in np.flatnonzero(np.isnan(rewards)):
+        if i == taken:
+            continue
+        nxt = env.temporary_place_observation(int(i), rng)
+        temporary[i] = True
+        if nxt is None:
+            out[i] = 0.0
+            continue
+        key = id(nxt["action_images"])
+        if key not in subsets:
+            n = len(nxt["action_vectors"])
+            pick = np.sort(rng.choice(n, size=min(spec.temporary_labels, n), replace=False))
+            # The sensed images are kept alive with their subset, so their ``id`` is not reused.
+            images = np.ascontiguousarray(nxt["action_images"][pick])
+            subsets[key] = (nxt["action_images"], pick, images, nxt["action_vectors"][pick])
+        _, pick, images, vectors = subsets[key]
+        # The candidates are shared by the places of one resting pose; the state is this place's.
+        part = {**nxt, "action_images": images, "action_vectors": vectors}
+        best = int(pick[int(np.argmax(scorer.q_values(part)))])
+        out[i] = np.float32(gamma2 * env.best_final_reward_after_temporary(int(i), best))
+    return out, temporary
+
+
 def _reason(info: dict[str, Any], truncated: bool) -> str:
     if truncated:
         return "out of steps"

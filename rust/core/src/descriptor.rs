@@ -307,8 +307,10 @@ fn is_twin_of(a: &Pose, b: &Pose) -> bool {
 }
 
 /// The twin's sums from the hand's: negating y and z mirrors the cells along those axes and
-/// turns a depth d along them into 1 − d (the volume is symmetric in y and z). Identical to
-/// rendering the twin directly except for points exactly on a cell boundary.
+/// turns a depth d along them into 1 − d (the volume is symmetric in y and z). Equal to
+/// rendering the twin directly except for points exactly on a cell boundary, which are not rare:
+/// voxelized clouds put many there (measured on mug scenes: 14–17 of 43 200 image values differ,
+/// by up to 7/255), so a twin must be drawn with its hand for bit-identical images.
 fn mirror_into_twin(
     acc: &[[f32; 5]],
     touched: &[u32],
