@@ -9,7 +9,7 @@ Table 1's evaluation seed — and sets the result beside that cell's:
 * two-step networks: the Table 1 cell "trained in X, tested in X" of ``results/table1/static``;
 * multi-step networks: ``results/regrasp`` (standard volume) or ``results/regrasp-lv`` (LV), with
   the run's ``-r<N>`` / ``-tl<N>`` suffix when it was trained for other rounds or with
-  temporary-place labels.
+  temporary-place labels, and ``-s<seed>`` for a training seed other than 0.
 
 Where the float32 evaluation's per-episode records are on this machine (the git-ignored
 ``episodes/`` folders beside those tables), the environment settings are taken from them, so both
@@ -46,13 +46,15 @@ def reference_of(meta: Any) -> dict[str, Any]:
     volume = meta.descriptor.volume
     if meta.kind == "multi-step":
         from pydesc.learn.config import TrainConfig
-        from pydesc.reproduce.training import config_suffix
+        from pydesc.reproduce.training import config_suffix, seeded_results
 
         # A run trained for other rounds or with temporary-place labels has its own results
-        # folder (``-r<N>``, ``-tl<N>``), named from the config the weights were trained with.
+        # folder (``-r<N>``, ``-tl<N>``; ``-s<seed>`` for a training seed other than 0), named
+        # from the config the weights were trained with.
         name = "mug-regrasp-lv" if volume == "large" else "mug-regrasp"
         trained = TrainConfig.from_dict(meta.provenance["config"])
-        folder = ROOT / "results" / (name.removeprefix("mug-") + config_suffix(name, "laptop", trained))
+        variant = name.removeprefix("mug-") + config_suffix(name, "laptop", trained)
+        folder = ROOT / "results" / seeded_results(variant, trained.seed)
         return {
             "table": folder / "regrasp.json",
             "episodes": folder / "episodes" / "trained-regrasp.json",

@@ -92,9 +92,9 @@ def _regrasp_out(
 
 
 def _seeded(results_dir: str, train_seed: int) -> str:
-    """A default results folder, with ``-s<seed>`` added for a training seed other than 0: the
-    committed results are seed 0's, and another seed's runs must not overwrite them."""
-    return results_dir + (f"-s{train_seed}" if train_seed != 0 else "")
+    from pydesc.reproduce.training import seeded_results
+
+    return seeded_results(results_dir, train_seed)
 
 
 def add_reproduce(sub) -> None:

@@ -4,6 +4,7 @@ changed actions and outcomes."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import pytest
@@ -98,3 +99,8 @@ def test_a_multi_step_network_is_set_beside_the_result_of_the_run_it_was_cut_fro
         folders[name] = ref["table"].parent.name
     # The shipped LV network is the temporary-label run's (its own results folder).
     assert folders == {"mug-regrasp": "regrasp", "mug-regrasp-lv": "regrasp-lv-tl64"}
+    # Another training seed's network is set beside that seed's results folder, never seed 0's.
+    _, meta = load_weights(shipped["mug-regrasp-lv"])
+    config = dict(meta.provenance["config"], seed=1)
+    other_seed = dataclasses.replace(meta, provenance={**meta.provenance, "config": config})
+    assert script.reference_of(other_seed)["table"].parent.name == "regrasp-lv-tl64-s1"

@@ -33,6 +33,7 @@ __all__ = [
     "run_config",
     "run_folder",
     "run_spec",
+    "seeded_results",
     "variant_suffix",
 ]
 
@@ -159,6 +160,12 @@ def variant_suffix(rounds: int | None, temporary_labels: int | None) -> str:
     return ("" if rounds is None else f"-r{rounds}") + (
         "" if temporary_labels is None else f"-tl{temporary_labels}"
     )
+
+
+def seeded_results(results_dir: str, train_seed: int) -> str:
+    """A default results folder, with ``-s<seed>`` added for a training seed other than 0: the
+    committed results are seed 0's, and another seed's runs must not overwrite them."""
+    return results_dir + (f"-s{train_seed}" if train_seed != 0 else "")
 
 
 def find_trained(
