@@ -30,7 +30,6 @@ Run:  python benchmarks/shipped_weights.py [--names mug-clutter,bottle-isolation
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import os
 import platform
@@ -126,13 +125,11 @@ def compare_records(ours: list[dict[str, Any]], ref: list[dict[str, Any]]) -> di
     }
 
 
-def file_sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 def earlier_rows(path: Path, episodes: int, seed: int, shipped: dict[str, Path]) -> dict[str, dict[str, Any]]:
     """The rows of an earlier table at ``path`` that still describe the shipped files: same
     episodes and seed, and the SHA-256 of the file shipped now (rows without one are dropped)."""
+    from pydesc.learn.weights import weights_sha256
+
     if not path.is_file():
         return {}
     doc = json.loads(path.read_text())
@@ -141,7 +138,7 @@ def earlier_rows(path: Path, episodes: int, seed: int, shipped: dict[str, Path])
     return {
         r["name"]: r
         for r in doc["networks"]
-        if r["name"] in shipped and r.get("weights_sha256") == file_sha256(shipped[r["name"]])
+        if r["name"] in shipped and r.get("weights_sha256") == weights_sha256(shipped[r["name"]])
     }
 
 
@@ -194,7 +191,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             "category": meta.category,
             "descriptor_volume": meta.descriptor.volume,
             "file_bytes": shipped[name].stat().st_size,
-            "weights_sha256": file_sha256(shipped[name]),
+            "weights_sha256": policy.fingerprint,  # the SHA-256 of the file it was loaded from
             "successes": cell.successes,
             "episodes": cell.episodes,
             "rate": cell.rate,

@@ -16,6 +16,7 @@ def _csv(text: str) -> list[str]:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from pydesc import reproduce
+    from pydesc.reproduce.training import seeded_results
 
     common: dict[str, Any] = {
         "preset_name": args.preset,
@@ -31,7 +32,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
                 episodes=args.episodes,
                 seed=args.seed,
                 train_seed=args.train_seed,
-                out_dir=args.out or _seeded("results/table1", args.train_seed),
+                out_dir=args.out or seeded_results("results/table1", args.train_seed),
                 jobs=args.jobs,
                 train=not args.no_train,
                 keep_cells=args.keep_cells,
@@ -64,7 +65,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         )
         print(f"learning curves written to {args.out or 'results/curves'}")
     else:
-        extensions_out = args.out or _seeded("results/extensions", args.train_seed)
+        extensions_out = args.out or seeded_results("results/extensions", args.train_seed)
         reproduce.reproduce_extensions(
             unseen_runs=_csv(args.unseen_runs),
             channels=not args.no_channels,
@@ -84,17 +85,11 @@ def _regrasp_out(
     """``results/regrasp``, ``results/regrasp-lv``; ``-r<rounds>`` added for a non-preset length,
     ``-tl<N>`` for temporary-place labels (the run folder's suffix), ``-s<seed>`` for a training
     seed other than 0 (so another seed's run never overwrites the committed result)."""
-    from pydesc.reproduce.training import variant_suffix
+    from pydesc.reproduce.training import seeded_results, variant_suffix
 
-    return _seeded(
+    return seeded_results(
         f"results/{run_name.removeprefix('mug-')}" + variant_suffix(rounds, temporary_labels), train_seed
     )
-
-
-def _seeded(results_dir: str, train_seed: int) -> str:
-    from pydesc.reproduce.training import seeded_results
-
-    return seeded_results(results_dir, train_seed)
 
 
 def add_reproduce(sub) -> None:

@@ -124,10 +124,10 @@ def test_another_training_seed_never_writes_into_the_committed_table(tmp_path, m
     assert main(args) == 0
     assert (tmp_path / "results" / "table1-s1" / "static" / "table1.json").is_file()
     assert not (tmp_path / "results" / "table1").exists()
-    from pydesc.cli_reproduce import _seeded
+    from pydesc.reproduce.training import seeded_results
 
-    assert _seeded("results/extensions", 0) == "results/extensions"
-    assert _seeded("results/extensions", 2) == "results/extensions-s2"
+    assert seeded_results("results/extensions", 0) == "results/extensions"
+    assert seeded_results("results/extensions", 2) == "results/extensions-s2"
 
 
 def test_regrasp_curves_and_extensions_write_their_files(tmp_path):

@@ -128,14 +128,12 @@ class QPolicy:
     @classmethod
     def from_weights(cls, path: str | os.PathLike[str], name: str = "q-network") -> QPolicy:
         """The greedy policy of a weights file (or shipped weights name; :mod:`pydesc.learn.weights`)."""
-        import hashlib
-
-        from pydesc.learn.weights import load_weights, resolve_weights
+        from pydesc.learn.weights import load_weights, weights_sha256
 
         net, _ = load_weights(path)
         assert isinstance(net, TwoStepQNet | MultiStepQNet)
         policy = cls(net, name)
-        policy.fingerprint = hashlib.sha256(resolve_weights(path).read_bytes()).hexdigest()
+        policy.fingerprint = weights_sha256(path)
         return policy
 
     def begin_episode(self, obs: dict[str, Any], info: dict[str, Any]) -> None:

@@ -60,6 +60,7 @@ __all__ = [
     "load_weights",
     "resolve_weights",
     "save_weights",
+    "weights_sha256",
     "shipped_weights",
 ]
 
@@ -88,6 +89,12 @@ def resolve_weights(path: str | os.PathLike[str]) -> Path:
     raise WeightsError(
         f"weights file {str(path)!r} does not exist (shipped weights: {sorted(shipped) or 'none'})"
     )
+
+
+def weights_sha256(path: str | os.PathLike[str]) -> str:
+    """SHA-256 of the bytes of a weights file (or shipped name): the fingerprint by which saved
+    evaluations are matched to the file that made them."""
+    return hashlib.sha256(resolve_weights(path).read_bytes()).hexdigest()
 
 
 FORMAT_NAME = "pydesc-weights"
