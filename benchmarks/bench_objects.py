@@ -20,6 +20,7 @@ import time
 from collections.abc import Callable
 from importlib.metadata import version
 
+from pydesc.machine import cpu_model
 from pydesc.objects import generator as gen
 from pydesc.objects.lathe import bottle_mesh, mug_mesh
 from pydesc.objects.model import ObjectModel
@@ -58,17 +59,6 @@ def bench_generator(count: int) -> list[tuple[str, float, float, float]]:
     return rows
 
 
-def cpu_name() -> str:
-    """``platform.processor()``, or the model name from /proc/cpuinfo where that is empty (Linux)."""
-    name = platform.processor()
-    try:
-        with open("/proc/cpuinfo") as f:
-            name = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), name)
-    except OSError:
-        pass
-    return name or platform.machine()
-
-
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -76,7 +66,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--objects", type=int, default=40, help="distinct seeds timed per category")
     args = parser.parse_args(argv)
 
-    print(f"Machine: {cpu_name()}, {os.cpu_count()} logical CPUs, "
+    print(f"Machine: {cpu_model()}, {os.cpu_count()} logical CPUs, "
           f"Python {platform.python_version()}, numpy {version('numpy')}, manifold3d {version('manifold3d')}, "
           f"trimesh {version('trimesh')}; generator v{gen.GENERATOR_VERSION}, {args.objects} seeds per category")  # fmt: skip
     print()

@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import platform
 from pathlib import Path
 from typing import Any
@@ -153,6 +152,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
 
     from pydesc.learn.policy import QPolicy
     from pydesc.learn.weights import load_weights, shipped_weights
+    from pydesc.machine import machine_signature
     from pydesc.reproduce.cells import evaluate_cells
 
     shipped = shipped_weights()
@@ -161,7 +161,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if unknown:
         parser.error(f"not shipped: {unknown}; shipped: {list(shipped)}")
     out = Path(args.out)
-    machine = f"{platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}"
+    machine = f"{machine_signature()}, python {platform.python_version()}"
     print(f"machine: {machine}")
     kept = earlier_rows(out / "shipped_weights.json", args.episodes, args.seed, shipped)
     rows_by_name: dict[str, dict[str, Any]] = {}
@@ -198,6 +198,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             "interval_95": list(cell.interval),
             "eval_seconds": cell.seconds,  # the evaluation's, also when read back
             "read_back": cell.read_back,
+            "evaluated_on": cell.evaluated_on,  # also when read back (kept rows keep theirs)
         }
         found = reference_rate(ref)
         if found is not None:

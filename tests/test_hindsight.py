@@ -13,6 +13,7 @@ from pydesc.envs.scenes import PLACE_SET_SIZE
 from pydesc.learn.config import ConfigError, TrainConfig, preset
 from pydesc.learn.replay import AllPlacesMemory
 from pydesc.learn.sarsa import Trainer
+from pydesc.machine import machine_signature
 
 MICRO = dict(
     rounds=2,
@@ -148,6 +149,9 @@ def test_best_probe_export_writes_the_best_probed_rounds_network_and_resumes_exa
     best = max(i for i, p in enumerate(probes) if p == max(probes))  # the latest among ties
     net, meta = load_weights(tmp_path / "a" / "weights.pt")
     assert meta.provenance["exported_round"] == best
+    # Every round says which machine trained it, and the weights carry the set (pydesc.machine).
+    assert all(row["machine"] == machine_signature() for row in trainer.metrics)
+    assert meta.provenance["trained_on"] == [machine_signature()]
     assert all(torch.equal(net.state_dict()[k], states[best][k]) for k in states[best])
     # Killed after round 1 and resumed: the best network travels in the checkpoint.
     resumed = Trainer(config, tmp_path / "b", progress=False)

@@ -9,6 +9,7 @@ import pytest
 
 from pydesc.cli import main
 from pydesc.learn.config import ConfigError, TrainConfig
+from pydesc.machine import describe_machine, machine_signature
 from pydesc.reproduce import reproduce_table1, run_config
 from pydesc.reproduce.paper import PAPER_TABLE1
 from pydesc.reproduce.training import ensure_trained, run_spec
@@ -59,8 +60,17 @@ def test_table1_writes_its_files_and_reuses_runs_and_cells(tmp_path):
     assert TrainConfig.from_dict(doc["runs"]["bottle-isolation"]["config"]) == run_config(
         "bottle-isolation", "tiny", 0
     )
+    # The machine that trained each run and evaluated each cell is recorded (pydesc.machine).
+    here = machine_signature()
+    assert doc["runs"]["bottle-isolation"]["trained_on"] == [here]
+    assert all(d["evaluated_on"] == here for d in doc["cells"])
+    assert doc["machine"] == describe_machine()
     again = reproduce_table1(**kwargs)
     assert again["runs"]["bottle-isolation"]["reused"]
+    assert all(d["evaluated_on"] == here for d in again["cells"])  # read back with its machine
+    for sidecar in out.rglob("*.machine"):  # as episodes evaluated before the machine was recorded
+        sidecar.unlink()
+    assert all(d["evaluated_on"] is None for d in reproduce_table1(**kwargs)["cells"])
     assert [d["rate"] for d in again["cells"]] == [d["rate"] for d in doc["cells"]]
     assert not any(d["read_back"] for d in doc["cells"])
     assert all(d["read_back"] for d in again["cells"])  # read back, not re-evaluated
@@ -140,11 +150,17 @@ def test_regrasp_curves_and_extensions_write_their_files(tmp_path):
     by_used = doc["learned"]["by_temporary_places"]
     assert sum(n for n, _ in by_used.values()) == 2 and all(0 <= s <= n for n, s in by_used.values())
     assert "temporary places it used" in (tmp_path / "regrasp" / "regrasp.md").read_text()
+    assert doc["trained_on"] == [machine_signature()] and doc["machine"] == describe_machine()
+    assert (
+        f"Evaluated on {machine_signature()}; trained on {machine_signature()}."
+        in (tmp_path / "regrasp" / "regrasp.md").read_text()
+    )
     for name in ("regrasp.md", "regrasp.json", "regrasp_curve.png"):
         assert (tmp_path / "regrasp" / name).is_file(), name
     curves = reproduce_curves(runs=["bottle-isolation"], seeds=[0, 1], out_dir=tmp_path / "curves", **common)
     probe = curves["curves"]["bottle-isolation"]["probe_success"]
     assert len(probe) == 2 and len(probe[0]) == 2  # 2 seeds × 2 rounds
+    assert curves["curves"]["bottle-isolation"]["trained_on"] == [[machine_signature()]] * 2
     for name in ("learning_curves.png", "learning_curves.json", "learning_curves.csv", "learning_curves.md"):
         assert (tmp_path / "curves" / name).is_file(), name
     # keep_curves: a curve of a run not named now (here one written by an earlier call for a run

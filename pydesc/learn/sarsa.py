@@ -57,6 +57,7 @@ from pydesc.learn.runs import (
     start_run_folder,
     write_round,
 )
+from pydesc.machine import machine_signature
 
 __all__ = ["CheckpointError", "RunError", "Trainer", "TrainSummary", "build_network", "unit_seed"]
 
@@ -306,6 +307,9 @@ class Trainer:
                 "probe": t_probe,
                 "round": time.perf_counter() - t0,
             },
+            # Which CPU and torch kernel level trained this round: a run resumed elsewhere, or
+            # re-run on another machine, need not retrace the same weights (pydesc.machine).
+            "machine": machine_signature(),
         }
         self.metrics.append(row)
         self._keep_if_best(row)
@@ -665,6 +669,7 @@ class Trainer:
                 "rounds": self.round,
                 "final_probe_success": self.metrics[-1]["probe_success"] if self.metrics else None,
                 "exported_round": exported_round,
+                "trained_on": sorted({str(row["machine"]) for row in self.metrics if "machine" in row}),
                 "exported_probe_success": self.metrics[exported_round]["probe_success"]
                 if 0 <= exported_round < len(self.metrics)
                 else None,

@@ -23,6 +23,7 @@ from typing import Any
 
 from pydesc.evaluation.harness import evaluate_many
 from pydesc.files import write_text_atomic
+from pydesc.machine import machine_signature
 from pydesc.policies import Policy
 
 __all__ = ["Cell", "evaluate_cells", "write_csv", "write_json"]
@@ -47,9 +48,18 @@ class Cell:
     """Multi-step: temporary places used → ``[episodes, successes]`` (keys are strings: JSON)."""
     read_back: bool = False
     """Read back from the episodes file of an earlier call instead of evaluated by this one."""
+    evaluated_on: str | None = None
+    """The machine of the evaluation that produced it (:func:`pydesc.machine.machine_signature`),
+    also when read back; ``None`` where that evaluation predates the record (2026-12-21)."""
 
     @classmethod
-    def from_result_dict(cls, d: dict[str, Any], seconds: float = 0.0, read_back: bool = False) -> Cell:
+    def from_result_dict(
+        cls,
+        d: dict[str, Any],
+        seconds: float = 0.0,
+        read_back: bool = False,
+        evaluated_on: str | None = None,
+    ) -> Cell:
         s = d["summary"]
         records = d.get("records", [])
         return cls(
@@ -64,6 +74,7 @@ class Cell:
             seconds,
             _by_temporary_places(records),
             read_back,
+            evaluated_on,
         )
 
     @property
@@ -97,8 +108,9 @@ def _overrides_json(overrides: dict[str, Any]) -> Any:
 
 
 def _sidecar(path: Path, suffix: str) -> Path:
-    # Beside the episodes file: ".weights-sha256" (which weights made it) and ".eval-seconds"
-    # (so a cell read back on a later call keeps the wall-clock of the evaluation that made it).
+    # Beside the episodes file: ".weights-sha256" (which weights made it), ".eval-seconds" and
+    # ".machine" (so a cell read back on a later call keeps the wall-clock and the machine of the
+    # evaluation that made it).
     return path.with_name(path.stem + suffix)
 
 
@@ -108,6 +120,13 @@ def _stored_seconds(path: Path) -> float:
     except (OSError, ValueError):
         return 0.0  # evaluated before the seconds were recorded (or the file is unreadable)
     return seconds if math.isfinite(seconds) and seconds >= 0.0 else 0.0
+
+
+def _stored_machine(path: Path) -> str | None:
+    try:
+        return _sidecar(path, ".machine").read_text().strip() or None
+    except OSError:
+        return None  # evaluated before the machine was recorded (or the file is unreadable)
 
 
 def _cached(
@@ -129,7 +148,9 @@ def _cached(
         and d.get("episodes_requested") == episodes
         and d.get("env_overrides") == _overrides_json(overrides)
     )
-    return Cell.from_result_dict(d, _stored_seconds(path), read_back=True) if same else None
+    if not same:
+        return None
+    return Cell.from_result_dict(d, _stored_seconds(path), read_back=True, evaluated_on=_stored_machine(path))
 
 
 def _fingerprint(policy: Policy) -> str | None:
@@ -166,11 +187,13 @@ def evaluate_cells(
             todo, env_id, episodes=episodes, seed=seed, json_dir=episodes_dir, progress=progress, **overrides
         )
         seconds = time.perf_counter() - t0
+        machine = machine_signature()
         for result in comparison.results:
-            cells[result.policy] = Cell.from_result_dict(result.to_dict(), seconds)
+            cells[result.policy] = Cell.from_result_dict(result.to_dict(), seconds, evaluated_on=machine)
         for policy in todo:
             episodes_file = episodes_dir / f"{policy.name}.json"
             write_text_atomic(_sidecar(episodes_file, ".eval-seconds"), f"{seconds:.3f}\n")
+            write_text_atomic(_sidecar(episodes_file, ".machine"), f"{machine}\n")
             stored = _sidecar(episodes_file, ".weights-sha256")
             fingerprint = _fingerprint(policy)
             if fingerprint is None:

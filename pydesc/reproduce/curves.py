@@ -51,15 +51,18 @@ def reproduce_curves(
     for name in runs:
         per_seed = {}
         seconds = []
+        trained_on = []
         for seed in seeds:
             run = ensure_trained(name, preset_name, runs_dir, seed=seed, progress=progress)
             lines = (run.run_dir / "metrics.jsonl").read_text().splitlines()
             per_seed[seed] = [json.loads(line) for line in lines if line]
             seconds.append(run.train_seconds)
+            trained_on.append(run.trained_on)
         n_rounds = min(len(m) for m in per_seed.values())
         curves[name] = {
             "seeds": list(seeds),
             "train_seconds": seconds,
+            "trained_on": trained_on,
             "epsilon": [per_seed[seeds[0]][r]["epsilon"] for r in range(n_rounds)],
             "probe_success": [[m[r]["probe_success"] for r in range(n_rounds)] for m in per_seed.values()],
             "train_success": [[m[r]["train_success"] for r in range(n_rounds)] for m in per_seed.values()],

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from pydesc.files import write_text_atomic
+from pydesc.machine import describe_machine
 from pydesc.reproduce.cells import Cell, evaluate_cells, write_json
 from pydesc.reproduce.training import ensure_trained, run_spec
 
@@ -87,7 +88,12 @@ def reproduce_extensions(
 ) -> dict[str, Any]:
     t0 = time.perf_counter()
     out = Path(out_dir)
-    document: dict[str, Any] = {"preset": preset_name, "episodes": episodes, "seed": seed}
+    document: dict[str, Any] = {
+        "preset": preset_name,
+        "episodes": episodes,
+        "seed": seed,
+        "machine": describe_machine(),
+    }
     lines: list[str] = []
     common = {"episodes": episodes, "seed": seed, "progress": progress}
     if channels:

@@ -19,6 +19,7 @@ from typing import Any
 
 from pydesc.files import save_figure, write_text_atomic
 from pydesc.learn.config import MULTI_STEP_CHECKS
+from pydesc.machine import describe_machine
 from pydesc.reproduce.cells import evaluate_cells, shown_path, write_json
 from pydesc.reproduce.paper import PAPER_REGRASP_MUG
 from pydesc.reproduce.training import ensure_trained, run_spec
@@ -80,6 +81,7 @@ def reproduce_regrasp(
     metrics = [json.loads(line) for line in (run.run_dir / "metrics.jsonl").read_text().splitlines() if line]
     plot_regrasp_curve(metrics, out / "regrasp_curve.png")
     learned, random = cells["trained-regrasp"], cells["random"]
+    machine, trained_on = describe_machine(), run.trained_on
     document = {
         "preset": preset_name,
         "episodes": episodes,
@@ -91,6 +93,8 @@ def reproduce_regrasp(
         "random": random.to_dict(),
         "train_seconds": run.train_seconds,
         "wall_clock_seconds": time.perf_counter() - t0,
+        "machine": machine,
+        "trained_on": trained_on,
         "run": run_name,
         "rounds": run.config.rounds,
         "temporary_labels": run.config.temporary_labels,
@@ -130,6 +134,10 @@ def reproduce_regrasp(
     lines += [
         "",
         f"Trained policy by the number of temporary places it used (number → successes/episodes): {used}.",
+        "",
+        f"Evaluated on {learned.evaluated_on or 'a machine not recorded'}; trained on "
+        + "; ".join(trained_on)
+        + ".",
     ]
     write_text_atomic(out / "regrasp.md", "\n".join(lines) + "\n")
     return document

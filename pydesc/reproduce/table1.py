@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from pydesc.files import save_figure, write_text_atomic
+from pydesc.machine import describe_machine
 from pydesc.reproduce.cells import (
     Cell,
     evaluate_cells,
@@ -212,6 +213,7 @@ def reproduce_table1(
             "no_grasp_found_scenes": cell.no_grasp_found_scenes,
             "eval_seconds": cell.seconds,
             "read_back": cell.read_back,
+            "evaluated_on": cell.evaluated_on,
         }
         for (c, row, test), cell in cells.items()
     ]
@@ -243,6 +245,7 @@ def reproduce_table1(
         "seed": seed,
         "train_seed": train_seed,
         "wall_clock_seconds": time.perf_counter() - t_start,
+        "machine": describe_machine(),
         "runs": earlier_runs
         | {
             # The whole config, not just the preset's name: a preset's values can change between
@@ -251,6 +254,7 @@ def reproduce_table1(
                 "run_dir": shown_path(r.run_dir),
                 "train_seconds": r.train_seconds,
                 "reused": r.reused,
+                "trained_on": r.trained_on,
                 "config": r.config.to_dict(),
             }
             for name, r in runs.items()

@@ -32,6 +32,7 @@ __all__ = [
     "config_suffix",
     "run_config",
     "run_folder",
+    "run_machines",
     "run_spec",
     "seeded_results",
     "variant_suffix",
@@ -101,19 +102,45 @@ class TrainedRun:
     reused: bool
     """True when a finished run was found and nothing was trained now."""
 
+    @property
+    def trained_on(self) -> list[str]:
+        """The machines that trained its rounds (:func:`run_machines`)."""
+        return run_machines(self.run_dir)
+
+
+def _metrics_rows(run_dir: Path) -> list[dict[str, Any]]:
+    """The readable rows of a run's ``metrics.jsonl`` (a damaged line is skipped, not fatal)."""
+    path = run_dir / "metrics.jsonl"
+    rows: list[dict[str, Any]] = []
+    if path.is_file():
+        for line in path.read_text().splitlines():
+            try:
+                row = json.loads(line)
+            except json.JSONDecodeError:
+                continue
+            if isinstance(row, dict):
+                rows.append(row)
+    return rows
+
+
+def run_machines(run_dir: Path) -> list[str]:
+    """The distinct machines (:func:`pydesc.machine.machine_signature`) that trained a run's
+    finished rounds, in the order they first appear; rounds trained before pydesc recorded the
+    machine (2026-12-21) count as ``"not recorded"``."""
+    seen: dict[str, None] = {}
+    for row in _metrics_rows(run_dir):
+        seen[str(row.get("machine", "not recorded"))] = None
+    return list(seen)
+
 
 def run_wall_clock(run_dir: Path) -> float:
     """Wall-clock of a run's finished rounds, from its ``metrics.jsonl`` (so a run stopped and
     resumed counts each round once; the part of a round that was killed and redone is not
     counted). Older runs without a per-round total count the sum of their phases."""
-    path = run_dir / "metrics.jsonl"
     total = 0.0
-    if path.is_file():
-        for line in path.read_text().splitlines():
-            try:
-                seconds = json.loads(line)["seconds"]
-            except (json.JSONDecodeError, KeyError, TypeError):
-                continue  # a damaged line loses only its own time
+    for row in _metrics_rows(run_dir):
+        seconds = row.get("seconds")
+        if isinstance(seconds, dict):  # a damaged row loses only its own time
             total += float(seconds.get("round", sum(seconds.values())))
     return total
 
