@@ -217,7 +217,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     (out / "shipped_weights.json").write_text(json.dumps(document, indent=2) + "\n")
     lines = [
         f"Shipped weights against the float32 networks they were cut from: {args.episodes} greedy test "
-        f"episodes each in its own scenario, `static` places, seed {args.seed} (machine: {machine}).",
+        f"episodes each in its own scenario, `static` places, seed {args.seed}. Rows named in this "
+        f"call ({', '.join(f'`{n}`' for n in names)}): {machine}; rows kept from an earlier table keep "
+        "their own machine (`evaluated_on` in the JSON, not recorded before 2026-12-21).",
         "",
         "| shipped | scenario | file | shipped success [95 %] | float32 success [95 %] "
         "| episodes with other actions | successes gained / lost |",

@@ -14,7 +14,7 @@ import platform
 from importlib.metadata import PackageNotFoundError, version
 from typing import Any
 
-__all__ = ["cpu_model", "describe_machine", "machine_signature"]
+__all__ = ["cpu_model", "describe_machine", "machine_signature", "machines_of"]
 
 
 def cpu_model() -> str:
@@ -75,3 +75,13 @@ def machine_signature(machine: dict[str, Any] | None = None) -> str:
         f"{m.get('cpu')}, {m.get('logical_cpus')} CPUs, "
         f"torch {m.get('torch')} ({m.get('torch_cpu_capability')})"
     )
+
+
+def machines_of(rounds: list[dict[str, Any]]) -> list[str]:
+    """The distinct machines that trained these ``metrics.jsonl`` rows, in the order they first
+    appear; a row from before pydesc recorded the machine (2026-12-21) counts as
+    ``"not recorded"``."""
+    seen: dict[str, None] = {}
+    for row in rounds:
+        seen[str(row.get("machine", "not recorded"))] = None
+    return list(seen)

@@ -57,7 +57,7 @@ from pydesc.learn.runs import (
     start_run_folder,
     write_round,
 )
-from pydesc.machine import machine_signature
+from pydesc.machine import machine_signature, machines_of
 
 __all__ = ["CheckpointError", "RunError", "Trainer", "TrainSummary", "build_network", "unit_seed"]
 
@@ -669,7 +669,7 @@ class Trainer:
                 "rounds": self.round,
                 "final_probe_success": self.metrics[-1]["probe_success"] if self.metrics else None,
                 "exported_round": exported_round,
-                "trained_on": sorted({str(row["machine"]) for row in self.metrics if "machine" in row}),
+                "trained_on": machines_of(self.metrics),
                 "exported_probe_success": self.metrics[exported_round]["probe_success"]
                 if 0 <= exported_round < len(self.metrics)
                 else None,

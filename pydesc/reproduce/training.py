@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from pydesc.learn.config import ConfigError, TrainConfig, preset
+from pydesc.machine import machines_of
 
 if TYPE_CHECKING:
     from pydesc.geometry import DescriptorConfig
@@ -125,12 +126,8 @@ def _metrics_rows(run_dir: Path) -> list[dict[str, Any]]:
 
 def run_machines(run_dir: Path) -> list[str]:
     """The distinct machines (:func:`pydesc.machine.machine_signature`) that trained a run's
-    finished rounds, in the order they first appear; rounds trained before pydesc recorded the
-    machine (2026-12-21) count as ``"not recorded"``."""
-    seen: dict[str, None] = {}
-    for row in _metrics_rows(run_dir):
-        seen[str(row.get("machine", "not recorded"))] = None
-    return list(seen)
+    finished rounds (:func:`pydesc.machine.machines_of` of its ``metrics.jsonl``)."""
+    return machines_of(_metrics_rows(run_dir))
 
 
 def run_wall_clock(run_dir: Path) -> float:
