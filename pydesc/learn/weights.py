@@ -60,8 +60,8 @@ __all__ = [
     "load_weights",
     "resolve_weights",
     "save_weights",
-    "weights_sha256",
     "shipped_weights",
+    "weights_sha256",
 ]
 
 INT8_MIN_ELEMENTS = 1_000_000

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from pydesc.files import save_figure, write_text_atomic
+from pydesc.machine import machines_of
 from pydesc.reproduce.cells import read_earlier, write_csv, write_json
 from pydesc.reproduce.paper import TABLE1_ROWS
 from pydesc.reproduce.training import ensure_trained
@@ -57,7 +58,7 @@ def reproduce_curves(
             lines = (run.run_dir / "metrics.jsonl").read_text().splitlines()
             per_seed[seed] = [json.loads(line) for line in lines if line]
             seconds.append(run.train_seconds)
-            trained_on.append(run.trained_on)
+            trained_on.append(machines_of(per_seed[seed]))
         n_rounds = min(len(m) for m in per_seed.values())
         curves[name] = {
             "seeds": list(seeds),

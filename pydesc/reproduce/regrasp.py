@@ -19,7 +19,7 @@ from typing import Any
 
 from pydesc.files import save_figure, write_text_atomic
 from pydesc.learn.config import MULTI_STEP_CHECKS
-from pydesc.machine import describe_machine
+from pydesc.machine import describe_machine, machines_of
 from pydesc.reproduce.cells import evaluate_cells, shown_path, write_json
 from pydesc.reproduce.paper import PAPER_REGRASP_MUG
 from pydesc.reproduce.training import ensure_trained, run_spec
@@ -81,7 +81,7 @@ def reproduce_regrasp(
     metrics = [json.loads(line) for line in (run.run_dir / "metrics.jsonl").read_text().splitlines() if line]
     plot_regrasp_curve(metrics, out / "regrasp_curve.png")
     learned, random = cells["trained-regrasp"], cells["random"]
-    machine, trained_on = describe_machine(), run.trained_on
+    machine, trained_on = describe_machine(), machines_of(metrics)  # metrics: read above
     document = {
         "preset": preset_name,
         "episodes": episodes,
