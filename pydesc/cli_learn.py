@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from pydesc.files import write_text_atomic
+from pydesc.learn.runs import METRICS_NAME, RunError, read_metrics
 
 ENV_CHOICES = ["two-step-isolation", "two-step-clutter", "multi-step-isolation"]
 
@@ -235,17 +236,9 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from pydesc.learn.curves import plot_learning_curve
 
     run = Path(args.run)
-    path = run / "metrics.jsonl"
-    if not path.exists():
-        raise ValueError(f"{path} does not exist: is {run} a run folder with a finished round?")
-    rows = []
-    for n, line in enumerate(path.read_text().splitlines(), 1):
-        try:
-            rows.append(json.loads(line))
-        except json.JSONDecodeError:
-            raise ValueError(f"{path}:{n} is not valid JSON") from None
+    rows = read_metrics(run)
     if not rows:
-        raise ValueError(f"{path} holds no finished round yet")
+        raise RunError(f"{run / METRICS_NAME} holds no finished round yet")
     out = Path(args.out) if args.out else run / "learning_curve.png"
     plot_learning_curve(rows, out, title=str(run.name))
     print(f"learning curve of {len(rows)} rounds written to {out.resolve()}")

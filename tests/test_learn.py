@@ -367,6 +367,30 @@ def test_a_corrupt_checkpoint_is_named_and_the_run_folder_is_left_alone(tmp_path
         Trainer(cfg.replace(seed=5), run, resume=True, progress=False)
 
 
+def test_a_damaged_metrics_file_is_named_where_results_are_drawn_and_skipped_in_bookkeeping(tmp_path, capsys):
+    from pydesc.cli import main
+    from pydesc.learn.runs import read_metrics
+
+    with pytest.raises(RunError, match="does not exist"):
+        read_metrics(tmp_path)
+    assert read_metrics(tmp_path, skip_damaged=True) == []
+    rows = [{"round": 0, "train_success": 0.5}, {"round": 1, "train_success": 0.75}]
+    metrics = tmp_path / "metrics.jsonl"
+    metrics.write_text(json.dumps(rows[0]) + "\n\n" + json.dumps(rows[1]) + "\n")
+    assert read_metrics(tmp_path) == rows  # a blank line is not a round
+    for damage in ('{"round": 2, "train_succ', "[1, 2]"):  # cut off by a kill; valid JSON, not a row
+        metrics.write_text(json.dumps(rows[0]) + "\n" + damage + "\n" + json.dumps(rows[1]) + "\n")
+        with pytest.raises(RunError, match=r"metrics\.jsonl:2 is not a JSON object"):
+            read_metrics(tmp_path)
+        assert read_metrics(tmp_path, skip_damaged=True) == rows
+        assert main(["plot", str(tmp_path)]) == 2
+        assert "metrics.jsonl:2" in capsys.readouterr().err
+    assert not (tmp_path / "learning_curve.png").exists()
+    metrics.write_text("\n")
+    assert main(["plot", str(tmp_path)]) == 2
+    assert "no finished round" in capsys.readouterr().err
+
+
 def test_the_ray_backend_without_ray_says_how_to_get_it():
     import importlib.util
 

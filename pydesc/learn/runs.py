@@ -13,8 +13,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import torch
-
 from pydesc.files import write_bytes_atomic, write_text_atomic
 from pydesc.learn.config import ConfigError, TrainConfig
 
@@ -22,14 +20,17 @@ __all__ = [
     "CHECKPOINT_FORMAT",
     "CHECKPOINT_NAME",
     "CheckpointError",
+    "METRICS_NAME",
     "RunError",
     "read_checkpoint",
+    "read_metrics",
     "start_run_folder",
     "write_round",
 ]
 
 CHECKPOINT_FORMAT = 1
 CHECKPOINT_NAME = "checkpoint.pt"
+METRICS_NAME = "metrics.jsonl"
 
 
 class RunError(RuntimeError):
@@ -42,7 +43,7 @@ class CheckpointError(RunError):
 
 def start_run_folder(run_dir: Path, config: TrainConfig) -> None:
     """Create ``run_dir`` with its ``config.json``; refuse a folder that already holds a run."""
-    if (run_dir / CHECKPOINT_NAME).exists() or (run_dir / "metrics.jsonl").exists():
+    if (run_dir / CHECKPOINT_NAME).exists() or (run_dir / METRICS_NAME).exists():
         raise RunError(
             f"run folder {run_dir} already holds a run; pass --resume to continue it or choose another folder"
         )
@@ -61,6 +62,8 @@ def read_checkpoint(run_dir: Path, config: TrainConfig) -> dict[str, Any] | None
     path = run_dir / CHECKPOINT_NAME
     if not path.exists():
         return None
+    import torch  # here, not at the top: reading metrics (reports, curves) needs no torch
+
     try:
         ck = torch.load(path, weights_only=True, map_location="cpu")
     except Exception as exc:  # truncated zip, bad pickle, ...: name the file, not the internals
@@ -83,12 +86,45 @@ def read_checkpoint(run_dir: Path, config: TrainConfig) -> dict[str, Any] | None
     return ck
 
 
+def read_metrics(run_dir: Path, *, skip_damaged: bool = False) -> list[dict[str, Any]]:
+    """The rows of a run's ``metrics.jsonl``, one per finished round, in order.
+
+    A missing file or a line that is not a JSON object raises :class:`RunError` naming the file
+    and line, since a curve or result drawn from a damaged file would be silently wrong. With
+    ``skip_damaged`` (for bookkeeping such as a run's wall-clock or machines, where a lost row
+    should cost only its own figure) a missing file gives no rows and a damaged line is skipped.
+    """
+    path = run_dir / METRICS_NAME
+    if not path.is_file():
+        if skip_damaged:
+            return []
+        raise RunError(f"{path} does not exist: is {run_dir} a run folder with a finished round?")
+    rows: list[dict[str, Any]] = []
+    for n, line in enumerate(path.read_text().splitlines(), 1):
+        if not line.strip():
+            continue
+        try:
+            row = json.loads(line)
+        except json.JSONDecodeError:
+            row = None
+        if isinstance(row, dict):
+            rows.append(row)
+        elif not skip_damaged:
+            raise RunError(
+                f"{path}:{n} is not a JSON object: the file is damaged "
+                f"(the run's {CHECKPOINT_NAME} keeps a copy of every round's metrics)"
+            )
+    return rows
+
+
 def write_round(run_dir: Path, state: dict[str, Any], metrics: Sequence[dict[str, Any]], title: str) -> None:
     """Checkpoint ``state`` (network, optimizer, replay, round, config), then rewrite
     ``metrics.jsonl`` from ``metrics`` and redraw ``learning_curve.png``."""
+    import torch
+
     ck = {"format": CHECKPOINT_FORMAT, **state, "metrics": json.dumps(list(metrics))}
     write_bytes_atomic(run_dir / CHECKPOINT_NAME, lambda f: torch.save(ck, f))
-    write_text_atomic(run_dir / "metrics.jsonl", "".join(json.dumps(m) + "\n" for m in metrics))
+    write_text_atomic(run_dir / METRICS_NAME, "".join(json.dumps(m) + "\n" for m in metrics))
     try:
         from pydesc.learn.curves import plot_learning_curve
 

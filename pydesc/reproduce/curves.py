@@ -11,7 +11,6 @@ existing ``learning_curves.json``, so runs trained at different times end up in 
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -20,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from pydesc.files import save_figure, write_text_atomic
+from pydesc.learn.runs import read_metrics
 from pydesc.machine import machines_of
 from pydesc.reproduce.cells import read_earlier, write_csv, write_json
 from pydesc.reproduce.paper import TABLE1_ROWS
@@ -55,8 +55,7 @@ def reproduce_curves(
         trained_on = []
         for seed in seeds:
             run = ensure_trained(name, preset_name, runs_dir, seed=seed, progress=progress)
-            lines = (run.run_dir / "metrics.jsonl").read_text().splitlines()
-            per_seed[seed] = [json.loads(line) for line in lines if line]
+            per_seed[seed] = read_metrics(run.run_dir)
             seconds.append(run.train_seconds)
             trained_on.append(machines_of(per_seed[seed]))
         n_rounds = min(len(m) for m in per_seed.values())

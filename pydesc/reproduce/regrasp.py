@@ -12,13 +12,13 @@ per-episode JSON under ``episodes/``.
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 from typing import Any
 
 from pydesc.files import save_figure, write_text_atomic
 from pydesc.learn.config import MULTI_STEP_CHECKS
+from pydesc.learn.runs import read_metrics
 from pydesc.machine import describe_machine, machines_of
 from pydesc.reproduce.cells import evaluate_cells, shown_path, write_json
 from pydesc.reproduce.paper import PAPER_REGRASP_MUG
@@ -78,7 +78,7 @@ def reproduce_regrasp(
         **checks,
         **overrides,
     )
-    metrics = [json.loads(line) for line in (run.run_dir / "metrics.jsonl").read_text().splitlines() if line]
+    metrics = read_metrics(run.run_dir)
     plot_regrasp_curve(metrics, out / "regrasp_curve.png")
     learned, random = cells["trained-regrasp"], cells["random"]
     machine, trained_on = describe_machine(), machines_of(metrics)  # metrics: read above

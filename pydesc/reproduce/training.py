@@ -13,12 +13,12 @@ so the README can say what each result cost on this machine, resumed runs includ
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from pydesc.learn.config import ConfigError, TrainConfig, preset
+from pydesc.learn.runs import read_metrics
 from pydesc.machine import machines_of
 
 if TYPE_CHECKING:
@@ -109,25 +109,10 @@ class TrainedRun:
         return run_machines(self.run_dir)
 
 
-def _metrics_rows(run_dir: Path) -> list[dict[str, Any]]:
-    """The readable rows of a run's ``metrics.jsonl`` (a damaged line is skipped, not fatal)."""
-    path = run_dir / "metrics.jsonl"
-    rows: list[dict[str, Any]] = []
-    if path.is_file():
-        for line in path.read_text().splitlines():
-            try:
-                row = json.loads(line)
-            except json.JSONDecodeError:
-                continue
-            if isinstance(row, dict):
-                rows.append(row)
-    return rows
-
-
 def run_machines(run_dir: Path) -> list[str]:
     """The distinct machines (:func:`pydesc.machine.machine_signature`) that trained a run's
     finished rounds (:func:`pydesc.machine.machines_of` of its ``metrics.jsonl``)."""
-    return machines_of(_metrics_rows(run_dir))
+    return machines_of(read_metrics(run_dir, skip_damaged=True))
 
 
 def run_wall_clock(run_dir: Path) -> float:
@@ -135,7 +120,7 @@ def run_wall_clock(run_dir: Path) -> float:
     resumed counts each round once; the part of a round that was killed and redone is not
     counted). Older runs without a per-round total count the sum of their phases."""
     total = 0.0
-    for row in _metrics_rows(run_dir):
+    for row in read_metrics(run_dir, skip_damaged=True):
         seconds = row.get("seconds")
         if isinstance(seconds, dict):  # a damaged row loses only its own time
             total += float(seconds.get("round", sum(seconds.values())))
