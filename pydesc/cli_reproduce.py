@@ -73,6 +73,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             seed=args.seed,
             train_seed=args.train_seed,
             out_dir=extensions_out,
+            keep_cells=args.keep_cells,
             **common,
         )
         print((Path(extensions_out) / "extensions.md").read_text())
@@ -159,7 +160,7 @@ def add_reproduce(sub) -> None:
     p.add_argument(
         "--keep-cells",
         action="store_true",
-        help="table1: keep the existing table's cells of rows not produced now (same preset, seeds)",
+        help="table1, extensions: keep the existing file's cells of rows not run now (same preset, seeds)",
     )
     p.add_argument(
         "--keep-curves",

@@ -238,11 +238,35 @@ def test_regrasp_curves_and_extensions_write_their_files(tmp_path):
     # instead of playing the same scenes again.
     twelve = tmp_path / "ext" / "episodes" / "mug-isolation-test" / "mug-isolation.json"
     before = twelve.stat().st_mtime_ns
+    # keep_cells: what this call does not produce (the channel comparison, the unseen row of
+    # bottle-isolation) is carried over from the earlier file; the table keeps its order.
+    written = json.loads((tmp_path / "ext" / "extensions.json").read_text())
+    kept = reproduce_extensions(
+        unseen_runs=["mug-isolation"],
+        channels=False,
+        episodes=2,
+        out_dir=tmp_path / "ext",
+        keep_cells=True,
+        **common,
+    )
+    assert kept["channels"] == written["channels"]
+    assert kept["carried_over"] == ["channels", "unseen bottle-isolation"]
+    assert list(kept["unseen"]) == ["bottle-isolation", "mug-isolation"]
+    assert kept["unseen"]["bottle-isolation"] == written["unseen"]["bottle-isolation"]
+    assert kept["unseen"]["mug-isolation"]["trained_on"] == [machine_signature()]
+    md = (tmp_path / "ext" / "extensions.md").read_text()
+    assert "15 channels" in md and "| bottle-isolation |" in md and "| mug-isolation |" in md
+    assert "Carried over from an earlier call: channels, unseen bottle-isolation." in md
+    with pytest.raises(ValueError, match="episodes = 2"):
+        reproduce_extensions(
+            unseen_runs=[], channels=False, episodes=3, out_dir=tmp_path / "ext", keep_cells=True, **common
+        )
     again = reproduce_extensions(
         unseen_runs=["mug-isolation"], channels=False, episodes=2, out_dir=tmp_path / "ext", **common
     )
     assert twelve.stat().st_mtime_ns == before
     assert again["unseen"]["mug-isolation"]["test"]["rate"] == ext["channels"]["12"]["rate"]
+    assert "channels" not in again and list(again["unseen"]) == ["mug-isolation"]  # without keep_cells
 
 
 def test_table1_keep_cells_carries_over_the_rows_not_produced_now(tmp_path):
