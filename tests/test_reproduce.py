@@ -3,6 +3,7 @@ files, and a second call reuses the runs and the evaluated cells instead of redo
 
 from __future__ import annotations
 
+import csv
 import json
 
 import pytest
@@ -300,6 +301,23 @@ def test_table1_keep_cells_carries_over_the_rows_not_produced_now(tmp_path):
     assert kept["carried_over"] == ["bottle random / isolation", "bottle random / clutter"]
     md = (tmp_path / "results" / "static" / "table1.md").read_text()
     assert "| random |" in md and "| shape-primitives |" in md
+    # Cells carried over from a table written before a field existed (here `evaluated_on`, as
+    # in tables made before 2026-12-21) sit in the CSV beside new cells that have it.
+    table = tmp_path / "results" / "static" / "table1.json"
+    old = json.loads(table.read_text())
+    for d in old["cells"]:
+        del d["evaluated_on"]
+    table.write_text(json.dumps(old))
+    mixed = reproduce_table1(rows=["random"], keep_cells=True, **kwargs)
+    assert mixed["cells"][0]["row"] == "shape-primitives" and "evaluated_on" not in mixed["cells"][0]
+    with (tmp_path / "results" / "static" / "table1.csv").open(newline="") as f:
+        csv_rows = list(csv.DictReader(f))
+    assert [(d["row"], d["evaluated_on"]) for d in csv_rows] == [
+        ("shape-primitives", ""),
+        ("shape-primitives", ""),
+        ("random", machine_signature()),
+        ("random", machine_signature()),
+    ]
     # A table made with other settings is not mixed in.
     with pytest.raises(ValueError, match="episodes = 3"):
         reproduce_table1(rows=["random"], keep_cells=True, **(kwargs | {"episodes": 4}))

@@ -239,7 +239,10 @@ def read_earlier(path: Path, wanted: dict[str, Any], option: str) -> dict[str, A
 
 def write_csv(path: str | Path, rows: Sequence[dict[str, Any]]) -> Path:
     text = io.StringIO(newline="")
-    writer = csv.DictWriter(text, fieldnames=list(rows[0]) if rows else [])
+    # Every key of every row, in order of first appearance: rows carried over from an older
+    # results file can lack a field added since (``evaluated_on``); theirs is left empty.
+    fieldnames = list(dict.fromkeys(k for row in rows for k in row))
+    writer = csv.DictWriter(text, fieldnames=fieldnames)
     writer.writeheader()
     writer.writerows(rows)
     return write_text_atomic(path, text.getvalue())
