@@ -90,7 +90,13 @@ class Cell:
 
     def text(self) -> str:
         """``0.84 [0.80, 0.88]``."""
-        return f"{self.rate:.2f} [{self.interval[0]:.2f}, {self.interval[1]:.2f}]"
+        return rate_text(self.rate, self.interval)
+
+
+def rate_text(rate: float, interval: Sequence[float]) -> str:
+    """``0.84 [0.80, 0.88]``: a success rate with its 95 % interval (also for cells read from
+    a results JSON, whose intervals are lists)."""
+    return f"{rate:.2f} [{interval[0]:.2f}, {interval[1]:.2f}]"
 
 
 def _by_temporary_places(records: list[dict[str, Any]]) -> dict[str, list[int]]:

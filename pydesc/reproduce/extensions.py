@@ -20,7 +20,7 @@ from typing import Any
 
 from pydesc.files import write_text_atomic
 from pydesc.machine import describe_machine
-from pydesc.reproduce.cells import Cell, evaluate_cells, read_earlier, write_json
+from pydesc.reproduce.cells import Cell, evaluate_cells, rate_text, read_earlier, write_json
 from pydesc.reproduce.training import ensure_trained, run_spec
 
 __all__ = ["UNSEEN_SEEDS", "extensions_markdown", "reproduce_extensions"]
@@ -152,8 +152,7 @@ def reproduce_extensions(
 
 
 def _cell_text(cell: dict[str, Any]) -> str:
-    """``0.84 [0.80, 0.88]`` from a cell's results-JSON dict (as :meth:`Cell.text`)."""
-    return f"{cell['rate']:.2f} [{cell['interval'][0]:.2f}, {cell['interval'][1]:.2f}]"
+    return rate_text(cell["rate"], cell["interval"])
 
 
 def _failures(cell: dict[str, Any]) -> str:
