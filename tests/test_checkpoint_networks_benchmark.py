@@ -1,7 +1,10 @@
-"""Smoke test of ``benchmarks/checkpoint_networks.py``: a finished tiny multi-step run's last and
-best-probe networks are both played on the same test episodes and summarised."""
+"""Smoke test of ``benchmarks/checkpoint_networks.py``: a finished tiny run's last and best-probe
+networks are both played on the same test episodes and summarised (multi-step: outcomes; two-step:
+a cell per network)."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import pytest
 
@@ -10,23 +13,28 @@ from pydesc.learn.sarsa import Trainer
 from tests.scripts import load_benchmark
 
 
-def test_the_last_and_the_best_network_of_a_run_play_the_same_episodes(tmp_path):
-    bench = load_benchmark("checkpoint_networks")
-    with pytest.raises(SystemExit, match="no checkpoint|config.json"):
-        bench.compare(tmp_path / "nothing", 1, 0, progress=False)
+def _finished_tiny_run(run: Path, env_id: str, category: str) -> Path:
+    """One tiny best-probe round, so the checkpoint holds a last and a best network (the same one)."""
     cfg = preset(
         "tiny",
-        "multi-step-isolation",
+        env_id,
         rounds=1,
         export="best-probe",
         scenes_per_round=1,
         episodes_per_scene=2,
         sgd_steps=2,
         probe_episodes=1,
-        env={"category": "mug", "n_samples": 30},
+        env={"category": category, "n_samples": 30},
     )
-    run = tmp_path / "run"
     Trainer(cfg, run, progress=False).train()
+    return run
+
+
+def test_the_last_and_the_best_network_of_a_run_play_the_same_episodes(tmp_path):
+    bench = load_benchmark("checkpoint_networks")
+    with pytest.raises(SystemExit, match="no checkpoint|config.json"):
+        bench.compare(tmp_path / "nothing", 1, 0, progress=False)
+    run = _finished_tiny_run(tmp_path / "run", "multi-step-isolation", "mug")
     result = bench.compare(run, 1, 0, progress=False)
     assert list(result) == ["last round 0", "best round 0"]
     for summary in result.values():
@@ -38,19 +46,7 @@ def test_the_last_and_the_best_network_of_a_run_play_the_same_episodes(tmp_path)
 
 def test_a_two_step_run_gets_a_cell_per_network_on_the_same_scenes(tmp_path):
     bench = load_benchmark("checkpoint_networks")
-    cfg = preset(
-        "tiny",
-        "two-step-isolation",
-        rounds=1,
-        export="best-probe",
-        scenes_per_round=1,
-        episodes_per_scene=2,
-        sgd_steps=2,
-        probe_episodes=1,
-        env={"category": "bottle", "n_samples": 30},
-    )
-    run = tmp_path / "run"
-    Trainer(cfg, run, progress=False).train()
+    run = _finished_tiny_run(tmp_path / "run", "two-step-isolation", "bottle")
     result = bench.compare(run, 2, 0, progress=False)
     assert list(result) == ["last round 0", "best round 0"]
     for cell in result.values():
