@@ -56,9 +56,9 @@ def compare(run_dir: Path, episodes: int, seed: int, progress: bool = True) -> d
     multi_step = env_id.startswith("multi-step")
     # ``round`` counts the rounds finished; the network is the last one's.
     nets = {f"last round {ck['round'] - 1}": ck["net"], f"best round {ck['best_round']}": ck["best_net"]}
+    channels = overrides["descriptor"].channels
     policies = []
     for name, state in nets.items():
-        channels = overrides["descriptor"].channels
         net = MultiStepQNet(channels=channels) if multi_step else TwoStepQNet(channels=channels)
         net.load_state_dict(state)
         policies.append(QPolicy(net, name=name))
@@ -95,6 +95,8 @@ def compare(run_dir: Path, episodes: int, seed: int, progress: bool = True) -> d
 
 
 def main(argv: list[str] | None = None) -> dict[str, dict]:
+    from pydesc.reproduce.cells import rate_text
+
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("run", type=Path, help="a run folder trained with export = best-probe")
     parser.add_argument("--episodes", type=int, default=30)
@@ -106,9 +108,10 @@ def main(argv: list[str] | None = None) -> dict[str, dict]:
         if "outcomes" in summary:
             print_summary(f"{args.run} {name}", summary)
         else:
-            low, high = summary["interval"]
             failures = ", ".join(f"{k} {v}" for k, v in summary["failures"].items() if v) or "none"
-            print(f"{args.run} {name}: {summary['rate']:.2f} [{low:.2f}, {high:.2f}]; failures: {failures}")
+            print(
+                f"{args.run} {name}: {rate_text(summary['rate'], summary['interval'])}; failures: {failures}"
+            )
     return result
 
 
