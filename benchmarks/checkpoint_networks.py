@@ -1,5 +1,8 @@
 """A run's last network against the one its ``best-probe`` export kept: both taken from the run
 folder's ``checkpoint.pt`` and played greedily on the same test episodes (``static`` places).
+With ``--rounds`` (``all`` or e.g. ``3,7,11``) the networks are instead the rounds' own, from
+the run folder's ``round-networks/`` (kept since 2026-12-22), each beside its probe success:
+which round would an export rule have been right to pick?
 
 - A multi-step run is summarised like ``regrasp_choices.py`` (outcomes, temporary places used,
   success by initial face). For a run whose last round broke its probe (issue 6; BENCHMARKS.md
@@ -11,6 +14,7 @@ folder's ``checkpoint.pt`` and played greedily on the same test episodes (``stat
 
 Run:  python benchmarks/checkpoint_networks.py runs/reproduce/mug-regrasp-lv-tl64-s0 [--episodes 30]
       python benchmarks/checkpoint_networks.py runs/reproduce/mug-isolation-unknown-s0 --episodes 300
+      python benchmarks/checkpoint_networks.py runs/reproduce/bottle-isolation-lv-s0 --rounds all --episodes 100
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ import argparse
 import sys
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # benchmarks/ is not a package
 from regrasp_choices import choices, print_summary  # noqa: E402
@@ -36,13 +40,11 @@ def env_overrides(run_dir: Path) -> tuple[str, dict[str, Any]]:
     return config.env_id, {**config.env, "split": "test", "place_mode": "static", "descriptor": descriptor}
 
 
-def compare(run_dir: Path, episodes: int, seed: int, progress: bool = True) -> dict[str, dict]:
-    """``{"last round N": summary, "best round M": summary}`` over the same ``episodes``: for a
-    multi-step run :func:`regrasp_choices.choices`, for a two-step run ``successes``,
-    ``episodes``, ``rate``, ``interval`` (95 % Wilson) and ``failures`` (reason → count)."""
+def checkpoint_policies(run_dir: Path, multi_step: bool, channels: int) -> list:
+    """The checkpoint's last and best-probed networks as greedy policies, named
+    ``last round N`` and ``best round M``."""
     import torch
 
-    from pydesc.evaluation.harness import evaluate, evaluate_many
     from pydesc.learn.networks import MultiStepQNet, TwoStepQNet
     from pydesc.learn.policy import QPolicy
 
@@ -52,16 +54,55 @@ def compare(run_dir: Path, episodes: int, seed: int, progress: bool = True) -> d
     ck = torch.load(path, weights_only=True, map_location="cpu")
     if "best_net" not in ck:
         raise SystemExit(f"{path}: the run exports its last round (export != best-probe): nothing to compare")
-    env_id, overrides = env_overrides(run_dir)
-    multi_step = env_id.startswith("multi-step")
     # ``round`` counts the rounds finished; the network is the last one's.
     nets = {f"last round {ck['round'] - 1}": ck["net"], f"best round {ck['best_round']}": ck["best_net"]}
-    channels = overrides["descriptor"].channels
     policies = []
     for name, state in nets.items():
         net = MultiStepQNet(channels=channels) if multi_step else TwoStepQNet(channels=channels)
         net.load_state_dict(state)
         policies.append(QPolicy(net, name=name))
+    return policies
+
+
+def round_policies(run_dir: Path, rounds: list[int] | Literal["all"]) -> list:
+    """The networks of ``rounds`` (or every kept round) from ``round-networks/``, named
+    ``round N``."""
+    from pydesc.learn.policy import QPolicy
+    from pydesc.learn.runs import ROUND_NETWORKS_DIR, round_networks
+    from pydesc.learn.weights import load_weights
+
+    kept = round_networks(run_dir)
+    if not kept:
+        raise SystemExit(
+            f"{run_dir / ROUND_NETWORKS_DIR}: no round networks (the run was trained before "
+            "they were kept, 2026-12-22); compare its checkpoint's networks without --rounds"
+        )
+    chosen = list(kept) if rounds == "all" else rounds
+    missing = sorted(set(chosen) - set(kept))
+    if missing:
+        raise SystemExit(f"{run_dir}: no network kept for round(s) {missing}; kept: {sorted(kept)}")
+    return [QPolicy(load_weights(kept[r])[0], name=f"round {r}") for r in chosen]
+
+
+def compare(
+    run_dir: Path,
+    episodes: int,
+    seed: int,
+    progress: bool = True,
+    rounds: list[int] | Literal["all"] | None = None,
+) -> dict[str, dict]:
+    """``{"last round N": summary, "best round M": summary}`` over the same ``episodes`` (with
+    ``rounds``, those kept round networks: ``{"round N": summary}``): for a
+    multi-step run :func:`regrasp_choices.choices`, for a two-step run ``successes``,
+    ``episodes``, ``rate``, ``interval`` (95 % Wilson) and ``failures`` (reason → count)."""
+    from pydesc.evaluation.harness import evaluate, evaluate_many
+
+    env_id, overrides = env_overrides(run_dir)
+    multi_step = env_id.startswith("multi-step")
+    if rounds is None:
+        policies = checkpoint_policies(run_dir, multi_step, overrides["descriptor"].channels)
+    else:
+        policies = round_policies(run_dir, rounds)
     if not multi_step:
         # Both networks play each scene in turn: one scene build per episode.
         comparison = evaluate_many(
@@ -94,16 +135,59 @@ def compare(run_dir: Path, episodes: int, seed: int, progress: bool = True) -> d
     return out
 
 
+def parse_rounds(text: str | None) -> list[int] | Literal["all"] | None:
+    """``--rounds``: absent → None (the checkpoint's two networks), ``all``, or ``3,7,11``."""
+    if text is None or text == "all":
+        return text  # type: ignore[return-value]
+    try:
+        return [int(part) for part in text.split(",")]
+    except ValueError:
+        raise SystemExit(f"--rounds: expected 'all' or round numbers like 3,7,11, got {text!r}") from None
+
+
+def print_round_table(run_dir: Path, result: dict[str, dict]) -> None:
+    """A markdown table of the kept rounds' cells beside their probes, and which round the
+    ``best-probe`` rule (on the probes), the last round and the test cells themselves pick."""
+    from pydesc.learn.runs import read_metrics
+    from pydesc.reproduce.cells import rate_text
+
+    metrics = {m["round"]: m for m in read_metrics(run_dir)}
+    print("| round | probe | test success [95 %] | failures |\n|---|---|---|---|")
+    for name, cell in result.items():
+        r = int(name.split()[-1])
+        failures = ", ".join(f"{k} {v}" for k, v in cell["failures"].items() if v) or "none"
+        probe = metrics.get(r, {}).get("probe_success")
+        probe_text = "-" if probe is None else f"{probe:.2f}"
+        print(f"| {r} | {probe_text} | {rate_text(cell['rate'], cell['interval'])} | {failures} |")
+    rounds = [int(name.split()[-1]) for name in result]
+    probes = {r: metrics[r]["probe_success"] for r in rounds if r in metrics}
+    if probes:
+        best_probe = max(r for r in probes if probes[r] == max(probes.values()))  # latest among ties
+        print(
+            f"best-probe rule (over these rounds) picks round {best_probe}; the last is round {max(rounds)}"
+        )
+    best_test = max(result.values(), key=lambda c: c["rate"])["rate"]
+    print("highest test success:", ", ".join(n for n, c in result.items() if c["rate"] == best_test))
+
+
 def main(argv: list[str] | None = None) -> dict[str, dict]:
     from pydesc.reproduce.cells import rate_text
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("run", type=Path, help="a run folder trained with export = best-probe")
+    parser.add_argument(
+        "run", type=Path, help="a run folder (without --rounds: trained with export = best-probe)"
+    )
     parser.add_argument("--episodes", type=int, default=30)
     parser.add_argument("--seed", type=int, default=0, help="evaluation seed (the test scenes)")
+    parser.add_argument(
+        "--rounds",
+        default=None,
+        help="'all' or e.g. 3,7,11: the rounds' kept networks instead of the checkpoint's",
+    )
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
-    result = compare(args.run, args.episodes, args.seed, progress=not args.no_progress)
+    rounds = parse_rounds(args.rounds)
+    result = compare(args.run, args.episodes, args.seed, progress=not args.no_progress, rounds=rounds)
     for name, summary in result.items():
         if "outcomes" in summary:
             print_summary(f"{args.run} {name}", summary)
@@ -112,6 +196,8 @@ def main(argv: list[str] | None = None) -> dict[str, dict]:
             print(
                 f"{args.run} {name}: {rate_text(summary['rate'], summary['interval'])}; failures: {failures}"
             )
+    if rounds is not None and all("outcomes" not in s for s in result.values()):
+        print_round_table(args.run, result)
     return result
 
 

@@ -13,12 +13,12 @@ from pydesc.learn.sarsa import Trainer
 from tests.scripts import load_benchmark
 
 
-def _finished_tiny_run(run: Path, env_id: str, category: str) -> Path:
-    """One tiny best-probe round, so the checkpoint holds a last and a best network (the same one)."""
+def _finished_tiny_run(run: Path, env_id: str, category: str, rounds: int = 1) -> Path:
+    """Tiny best-probe rounds (one: the checkpoint's last and best network are the same one)."""
     cfg = preset(
         "tiny",
         env_id,
-        rounds=1,
+        rounds=rounds,
         export="best-probe",
         scenes_per_round=1,
         episodes_per_scene=2,
@@ -56,3 +56,20 @@ def test_a_two_step_run_gets_a_cell_per_network_on_the_same_scenes(tmp_path):
         assert 0.0 <= low <= cell["rate"] <= high <= 1.0
     # One network in both slots, the same scenes: the same cell.
     assert result["last round 0"] == result["best round 0"]
+
+
+def test_the_kept_round_networks_of_a_run_each_get_a_cell_beside_their_probe(tmp_path, capsys):
+    bench = load_benchmark("checkpoint_networks")
+    run = _finished_tiny_run(tmp_path / "run", "two-step-isolation", "bottle", rounds=2)
+    result = bench.main([str(run), "--rounds", "all", "--episodes", "2", "--no-progress"])
+    assert list(result) == ["round 0", "round 1"]
+    for cell in result.values():
+        assert cell["episodes"] == 2 and cell["successes"] + sum(cell["failures"].values()) == 2
+    table = capsys.readouterr().out
+    assert "| 0 |" in table and "| 1 |" in table
+    assert "best-probe rule (over these rounds) picks round" in table
+    assert list(bench.compare(run, 1, 0, progress=False, rounds=[1])) == ["round 1"]
+    with pytest.raises(SystemExit, match=r"no network kept for round\(s\) \[5\]"):
+        bench.compare(run, 1, 0, progress=False, rounds=[5])
+    with pytest.raises(SystemExit, match="expected 'all' or round numbers"):
+        bench.parse_rounds("last")

@@ -12,6 +12,7 @@ from pydesc.envs import make
 from pydesc.envs.scenes import PLACE_SET_SIZE
 from pydesc.learn.config import ConfigError, TrainConfig, preset
 from pydesc.learn.replay import AllPlacesMemory
+from pydesc.learn.runs import round_networks
 from pydesc.learn.sarsa import Trainer
 from pydesc.machine import machine_signature
 
@@ -153,6 +154,17 @@ def test_best_probe_export_writes_the_best_probed_rounds_network_and_resumes_exa
     assert all(row["machine"] == machine_signature() for row in trainer.metrics)
     assert meta.provenance["trained_on"] == [machine_signature()]
     assert all(torch.equal(net.state_dict()[k], states[best][k]) for k in states[best])
+    # Every round's network is kept (float16), named by its round and probe, so an export rule
+    # can be judged afterwards.
+    kept = round_networks(tmp_path / "a")
+    assert list(kept) == [0, 1, 2]
+    for r, path in kept.items():
+        round_net, round_meta = load_weights(path)
+        assert round_meta.provenance["exported_round"] == r
+        assert round_meta.provenance["exported_probe_success"] == probes[r]
+        for k, v in states[r].items():
+            if v.is_floating_point():
+                assert torch.allclose(round_net.state_dict()[k], v, rtol=1e-3, atol=1e-4), (r, k)
     # Killed after round 1 and resumed: the best network travels in the checkpoint.
     resumed = Trainer(config, tmp_path / "b", progress=False)
     resumed.train(stop_after_rounds=1)
@@ -160,6 +172,7 @@ def test_best_probe_export_writes_the_best_probed_rounds_network_and_resumes_exa
     resumed.train()
     again, _ = load_weights(tmp_path / "b" / "weights.pt")
     assert all(torch.equal(net.state_dict()[k], again.state_dict()[k]) for k in states[best])
+    assert list(round_networks(tmp_path / "b")) == [0, 1, 2]
 
 
 def test_best_probe_keeps_an_earlier_round_when_a_later_one_probes_worse(tmp_path):

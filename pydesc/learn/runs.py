@@ -23,7 +23,10 @@ __all__ = [
     "METRICS_NAME",
     "RunError",
     "read_checkpoint",
+    "ROUND_NETWORKS_DIR",
     "read_metrics",
+    "round_network_name",
+    "round_networks",
     "start_run_folder",
     "write_round",
 ]
@@ -31,6 +34,8 @@ __all__ = [
 CHECKPOINT_FORMAT = 1
 CHECKPOINT_NAME = "checkpoint.pt"
 METRICS_NAME = "metrics.jsonl"
+ROUND_NETWORKS_DIR = "round-networks"
+"""Sub-folder with every finished round's network (``round-NN.pt``, float16 weights files)."""
 
 
 class RunError(RuntimeError):
@@ -39,6 +44,22 @@ class RunError(RuntimeError):
 
 class CheckpointError(RunError):
     """A checkpoint that is missing, truncated, corrupt or from another run."""
+
+
+def round_network_name(round_index: int) -> str:
+    """File name of round ``round_index``'s network in :data:`ROUND_NETWORKS_DIR`."""
+    return f"round-{round_index:02d}.pt"
+
+
+def round_networks(run_dir: Path) -> dict[int, Path]:
+    """``{round: weights file}`` of the round networks ``run_dir`` holds (none for a run
+    trained before they were kept, 2026-12-22), in round order."""
+    found = {}
+    for path in (Path(run_dir) / ROUND_NETWORKS_DIR).glob("round-*.pt"):
+        digits = path.stem.removeprefix("round-")
+        if digits.isdigit():
+            found[int(digits)] = path
+    return dict(sorted(found.items()))
 
 
 def start_run_folder(run_dir: Path, config: TrainConfig) -> None:

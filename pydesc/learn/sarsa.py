@@ -23,8 +23,11 @@ and resumed from its last checkpoint ends with exactly the weights of an uninter
 round in progress is redone from its start).
 
 A run folder holds ``config.json``, ``metrics.jsonl`` (one JSON object per finished round),
-``checkpoint.pt`` (the latest finished round), ``learning_curve.png`` and, at the end,
-``weights.pt`` (the trained network for ``pydesc eval`` / ``pydesc plan``).
+``checkpoint.pt`` (the latest finished round), ``learning_curve.png``,
+``round-networks/round-NN.pt`` (every finished round's network, float16 weights files that
+``pydesc eval --weights`` reads: so an export rule can be judged after the run, on test scenes,
+without re-training) and, at the end, ``weights.pt`` (the trained network for ``pydesc eval`` /
+``pydesc plan``).
 """
 
 from __future__ import annotations
@@ -51,9 +54,11 @@ from pydesc.learn.replay import NO_GROUP, AllPlacesMemory, ReplayMemory
 from pydesc.learn.rollouts import make_rollouts
 from pydesc.learn.runs import (
     CHECKPOINT_NAME,
+    ROUND_NETWORKS_DIR,
     CheckpointError,
     RunError,
     read_checkpoint,
+    round_network_name,
     start_run_folder,
     write_round,
 )
@@ -335,6 +340,10 @@ class Trainer:
                 RuntimeWarning,
                 stacklevel=2,
             )
+        # Before the checkpoint: a run killed between the two redoes this round and rewrites it.
+        self.save_network(
+            self.run_dir / ROUND_NETWORKS_DIR / round_network_name(r), self.net.state_dict(), r, half=True
+        )
         self.round += 1
         self._checkpoint()
         return row
@@ -649,15 +658,21 @@ class Trainer:
     def export_weights(self, path: Path, half: bool = False) -> Path:
         """The trained network with its metadata (:mod:`pydesc.learn.weights`): the last round's,
         or with ``export="best-probe"`` the best-probed round's."""
+        c = self.config
+        state, exported_round = self.net.state_dict(), self.round - 1
+        if c.export == "best-probe" and self.best_state is not None and self.best_round is not None:
+            state, exported_round = self.best_state, self.best_round
+        return self.save_network(path, state, exported_round, half=half)
+
+    def save_network(self, path: Path, state: dict[str, torch.Tensor], round_index: int, half: bool) -> Path:
+        """Round ``round_index``'s network (``state``) as a weights file with this run's
+        metadata; its provenance names the round and that round's probe success."""
         from pydesc.geometry import DescriptorConfig
         from pydesc.learn.weights import WeightsMetadata, save_weights
 
         c = self.config
         plain = copy.deepcopy(self.net).cpu()
-        exported_round = self.round - 1
-        if c.export == "best-probe" and self.best_state is not None and self.best_round is not None:
-            plain.load_state_dict(self.best_state)
-            exported_round = self.best_round
+        plain.load_state_dict(state)
         descriptor = DescriptorConfig(volume=c.descriptor_volume, unknown_space=c.unknown_space)  # type: ignore[arg-type]
         meta = WeightsMetadata.for_network(
             self.net,
@@ -666,16 +681,17 @@ class Trainer:
             scenario=c.env_id,
             provenance={
                 "config": c.to_dict(),
-                "rounds": self.round,
+                "rounds": len(self.metrics),  # finished when saved
                 "final_probe_success": self.metrics[-1]["probe_success"] if self.metrics else None,
-                "exported_round": exported_round,
+                "exported_round": round_index,
                 "trained_on": machines_of(self.metrics),
-                "exported_probe_success": self.metrics[exported_round]["probe_success"]
-                if 0 <= exported_round < len(self.metrics)
+                "exported_probe_success": self.metrics[round_index]["probe_success"]
+                if 0 <= round_index < len(self.metrics)
                 else None,
             },
         )
         plain.to(memory_format=torch.contiguous_format)  # type: ignore[call-overload]  # portable layout
+        path.parent.mkdir(parents=True, exist_ok=True)
         return save_weights(path, plain, meta, half=half)
 
 
