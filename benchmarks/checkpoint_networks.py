@@ -90,15 +90,21 @@ def compare(
     seed: int,
     progress: bool = True,
     rounds: list[int] | Literal["all"] | None = None,
+    test_env: str | None = None,
 ) -> dict[str, dict]:
     """``{"last round N": summary, "best round M": summary}`` over the same ``episodes`` (with
     ``rounds``, those kept round networks: ``{"round N": summary}``): for a
     multi-step run :func:`regrasp_choices.choices`, for a two-step run ``successes``,
-    ``episodes``, ``rate``, ``interval`` (95 % Wilson) and ``failures`` (reason → count)."""
+    ``episodes``, ``rate``, ``interval`` (95 % Wilson) and ``failures`` (reason → count).
+    ``test_env`` tests a two-step run in the other two-step scenario (Table 1's cross cells)."""
     from pydesc.evaluation.harness import evaluate, evaluate_many
 
     env_id, overrides = env_overrides(run_dir)
     multi_step = env_id.startswith("multi-step")
+    if test_env is not None:
+        if multi_step or not test_env.startswith("two-step"):
+            raise SystemExit(f"--env {test_env}: only a two-step run can be tested in another two-step scene")
+        env_id = test_env
     if rounds is None:
         policies = checkpoint_policies(run_dir, multi_step, overrides["descriptor"].channels)
     else:
@@ -184,10 +190,15 @@ def main(argv: list[str] | None = None) -> dict[str, dict]:
         default=None,
         help="'all' or e.g. 3,7,11: the rounds' kept networks instead of the checkpoint's",
     )
+    parser.add_argument(
+        "--env", default=None, help="test in this two-step scenario (default: the one the run trained in)"
+    )
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
     rounds = parse_rounds(args.rounds)
-    result = compare(args.run, args.episodes, args.seed, progress=not args.no_progress, rounds=rounds)
+    result = compare(
+        args.run, args.episodes, args.seed, progress=not args.no_progress, rounds=rounds, test_env=args.env
+    )
     for name, summary in result.items():
         if "outcomes" in summary:
             print_summary(f"{args.run} {name}", summary)

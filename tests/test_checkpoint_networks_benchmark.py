@@ -69,6 +69,11 @@ def test_the_kept_round_networks_of_a_run_each_get_a_cell_beside_their_probe(tmp
     assert "| 0 |" in table and "| 1 |" in table
     assert "best-probe rule (over these rounds) picks round" in table
     assert list(bench.compare(run, 1, 0, progress=False, rounds=[1])) == ["round 1"]
+    # Table 1's cross cell: the isolation run's round network tested in clutter.
+    cross = bench.compare(run, 1, 0, progress=False, rounds=[1], test_env="two-step-clutter")
+    assert cross["round 1"]["episodes"] == 1
+    with pytest.raises(SystemExit, match="only a two-step run"):
+        bench.compare(run, 1, 0, progress=False, rounds=[1], test_env="multi-step-isolation")
     with pytest.raises(SystemExit, match=r"no network kept for round\(s\) \[5\]"):
         bench.compare(run, 1, 0, progress=False, rounds=[5])
     with pytest.raises(SystemExit, match="expected 'all' or round numbers"):
