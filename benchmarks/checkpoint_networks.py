@@ -20,6 +20,7 @@ Run:  python benchmarks/checkpoint_networks.py runs/reproduce/mug-regrasp-lv-tl6
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import tempfile
 from pathlib import Path
@@ -193,6 +194,7 @@ def main(argv: list[str] | None = None) -> dict[str, dict]:
     parser.add_argument(
         "--env", default=None, help="test in this two-step scenario (default: the one the run trained in)"
     )
+    parser.add_argument("--json", type=Path, default=None, help="also write the summaries to this JSON file")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
     rounds = parse_rounds(args.rounds)
@@ -207,6 +209,8 @@ def main(argv: list[str] | None = None) -> dict[str, dict]:
             print(
                 f"{args.run} {name}: {rate_text(summary['rate'], summary['interval'])}; failures: {failures}"
             )
+    if args.json is not None:
+        args.json.write_text(json.dumps(result, indent=1) + "\n")
     if rounds is not None and all("outcomes" not in s for s in result.values()):
         print_round_table(args.run, result)
     return result

@@ -4,6 +4,7 @@ a cell per network)."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -61,7 +62,10 @@ def test_a_two_step_run_gets_a_cell_per_network_on_the_same_scenes(tmp_path):
 def test_the_kept_round_networks_of_a_run_each_get_a_cell_beside_their_probe(tmp_path, capsys):
     bench = load_benchmark("checkpoint_networks")
     run = _finished_tiny_run(tmp_path / "run", "two-step-isolation", "bottle", rounds=2)
-    result = bench.main([str(run), "--rounds", "all", "--episodes", "2", "--no-progress"])
+    written = tmp_path / "rounds.json"
+    argv = [str(run), "--rounds", "all", "--episodes", "2", "--no-progress", "--json", str(written)]
+    result = bench.main(argv)
+    assert json.loads(written.read_text()) == result
     assert list(result) == ["round 0", "round 1"]
     for cell in result.values():
         assert cell["episodes"] == 2 and cell["successes"] + sum(cell["failures"].values()) == 2
