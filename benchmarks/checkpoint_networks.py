@@ -2,7 +2,9 @@
 folder's ``checkpoint.pt`` and played greedily on the same test episodes (``static`` places).
 With ``--rounds`` (``all`` or e.g. ``3,7,11``) the networks are instead the rounds' own, from
 the run folder's ``round-networks/`` (kept since 2026-12-22), each beside its probe success:
-which round would an export rule have been right to pick?
+which round would an export rule have been right to pick? ``--average 6,7,8,9,10`` adds the
+network whose weights are the mean of those rounds' (an export rule that picks no single round:
+the networks have no batch statistics to re-estimate).
 
 - A multi-step run is summarised like ``regrasp_choices.py`` (outcomes, temporary places used,
   success by initial face). For a run whose last round broke its probe (issue 6; BENCHMARKS.md
@@ -34,9 +36,12 @@ def env_overrides(run_dir: Path) -> tuple[str, dict[str, Any]]:
     """The run's environment id and its test-split, ``static`` overrides (its env settings and
     descriptor)."""
     from pydesc.geometry import DescriptorConfig
-    from pydesc.learn.config import TrainConfig
+    from pydesc.learn.config import ConfigError, TrainConfig
 
-    config = TrainConfig.load(run_dir / "config.json")
+    try:
+        config = TrainConfig.load(run_dir / "config.json")
+    except ConfigError as exc:
+        raise SystemExit(f"{run_dir}: not a run folder ({exc})") from None
     descriptor = DescriptorConfig(volume=config.descriptor_volume, unknown_space=config.unknown_space)  # type: ignore[arg-type]
     return config.env_id, {**config.env, "split": "test", "place_mode": "static", "descriptor": descriptor}
 
@@ -65,12 +70,9 @@ def checkpoint_policies(run_dir: Path, multi_step: bool, channels: int) -> list:
     return policies
 
 
-def round_policies(run_dir: Path, rounds: list[int] | Literal["all"]) -> list:
-    """The networks of ``rounds`` (or every kept round) from ``round-networks/``, named
-    ``round N``."""
-    from pydesc.learn.policy import QPolicy
+def kept_networks(run_dir: Path) -> dict[int, Path]:
+    """The run's kept round networks, or a clear exit if it has none."""
     from pydesc.learn.runs import ROUND_NETWORKS_DIR, round_networks
-    from pydesc.learn.weights import load_weights
 
     kept = round_networks(run_dir)
     if not kept:
@@ -78,11 +80,47 @@ def round_policies(run_dir: Path, rounds: list[int] | Literal["all"]) -> list:
             f"{run_dir / ROUND_NETWORKS_DIR}: no round networks (the run was trained before "
             "they were kept, 2026-12-22); compare its checkpoint's networks without --rounds"
         )
-    chosen = list(kept) if rounds == "all" else rounds
-    missing = sorted(set(chosen) - set(kept))
+    return kept
+
+
+def _chosen(run_dir: Path, kept: dict[int, Path], rounds: list[int]) -> list[int]:
+    missing = sorted(set(rounds) - set(kept))
     if missing:
         raise SystemExit(f"{run_dir}: no network kept for round(s) {missing}; kept: {sorted(kept)}")
+    return rounds
+
+
+def round_policies(run_dir: Path, rounds: list[int] | Literal["all"]) -> list:
+    """The networks of ``rounds`` (or every kept round) from ``round-networks/``, named
+    ``round N``."""
+    from pydesc.learn.policy import QPolicy
+    from pydesc.learn.weights import load_weights
+
+    kept = kept_networks(run_dir)
+    chosen = _chosen(run_dir, kept, list(kept) if rounds == "all" else rounds)
     return [QPolicy(load_weights(kept[r])[0], name=f"round {r}") for r in chosen]
+
+
+def averaged_policy(run_dir: Path, rounds: list[int]):
+    """The network whose floating-point weights are the mean of ``rounds``' kept networks
+    (computed in float32), named ``average of rounds a,b,c``."""
+    import torch
+
+    from pydesc.learn.policy import QPolicy
+    from pydesc.learn.weights import load_weights
+
+    kept = kept_networks(run_dir)
+    chosen = _chosen(run_dir, kept, rounds)
+    if not chosen:
+        raise SystemExit("--average: name at least one round")
+    nets = [load_weights(kept[r])[0] for r in chosen]
+    states = [net.state_dict() for net in nets]
+    mean = {
+        k: torch.stack([st[k].float() for st in states]).mean(0).to(v.dtype) if v.is_floating_point() else v
+        for k, v in states[-1].items()
+    }
+    nets[-1].load_state_dict(mean)
+    return QPolicy(nets[-1], name="average of rounds " + ",".join(map(str, chosen)))
 
 
 def compare(
@@ -92,12 +130,14 @@ def compare(
     progress: bool = True,
     rounds: list[int] | Literal["all"] | None = None,
     test_env: str | None = None,
+    average: list[int] | None = None,
 ) -> dict[str, dict]:
     """``{"last round N": summary, "best round M": summary}`` over the same ``episodes`` (with
     ``rounds``, those kept round networks: ``{"round N": summary}``): for a
     multi-step run :func:`regrasp_choices.choices`, for a two-step run ``successes``,
     ``episodes``, ``rate``, ``interval`` (95 % Wilson) and ``failures`` (reason → count).
-    ``test_env`` tests a two-step run in the other two-step scenario (Table 1's cross cells)."""
+    ``test_env`` tests a two-step run in the other two-step scenario (Table 1's cross cells);
+    ``average`` adds the mean of those rounds' networks (:func:`averaged_policy`)."""
     from pydesc.evaluation.harness import evaluate, evaluate_many
 
     env_id, overrides = env_overrides(run_dir)
@@ -110,6 +150,8 @@ def compare(
         policies = checkpoint_policies(run_dir, multi_step, overrides["descriptor"].channels)
     else:
         policies = round_policies(run_dir, rounds)
+    if average is not None:
+        policies.append(averaged_policy(run_dir, average))
     if not multi_step:
         # Both networks play each scene in turn: one scene build per episode.
         comparison = evaluate_many(
@@ -142,14 +184,15 @@ def compare(
     return out
 
 
-def parse_rounds(text: str | None) -> list[int] | Literal["all"] | None:
+def parse_rounds(text: str | None, option: str = "--rounds") -> list[int] | Literal["all"] | None:
     """``--rounds``: absent → None (the checkpoint's two networks), ``all``, or ``3,7,11``."""
-    if text is None or text == "all":
+    if text is None or (text == "all" and option == "--rounds"):
         return text  # type: ignore[return-value]
     try:
         return [int(part) for part in text.split(",")]
     except ValueError:
-        raise SystemExit(f"--rounds: expected 'all' or round numbers like 3,7,11, got {text!r}") from None
+        expected = "'all' or round numbers" if option == "--rounds" else "round numbers"
+        raise SystemExit(f"{option}: expected {expected} like 3,7,11, got {text!r}") from None
 
 
 def print_round_table(run_dir: Path, result: dict[str, dict]) -> None:
@@ -159,14 +202,14 @@ def print_round_table(run_dir: Path, result: dict[str, dict]) -> None:
     from pydesc.reproduce.cells import rate_text
 
     metrics = {m["round"]: m for m in read_metrics(run_dir)}
-    print("| round | probe | test success [95 %] | failures |\n|---|---|---|---|")
+    print("| network | probe | test success [95 %] | failures |\n|---|---|---|---|")
     for name, cell in result.items():
-        r = int(name.split()[-1])
+        r = int(name.split()[-1]) if name.startswith("round ") else None
         failures = ", ".join(f"{k} {v}" for k, v in cell["failures"].items() if v) or "none"
-        probe = metrics.get(r, {}).get("probe_success")
+        probe = None if r is None else metrics.get(r, {}).get("probe_success")
         probe_text = "-" if probe is None else f"{probe:.2f}"
-        print(f"| {r} | {probe_text} | {rate_text(cell['rate'], cell['interval'])} | {failures} |")
-    rounds = [int(name.split()[-1]) for name in result]
+        print(f"| {name} | {probe_text} | {rate_text(cell['rate'], cell['interval'])} | {failures} |")
+    rounds = [int(name.split()[-1]) for name in result if name.startswith("round ")]
     probes = {r: metrics[r]["probe_success"] for r in rounds if r in metrics}
     if probes:
         best_probe = max(r for r in probes if probes[r] == max(probes.values()))  # latest among ties
@@ -194,12 +237,23 @@ def main(argv: list[str] | None = None) -> dict[str, dict]:
     parser.add_argument(
         "--env", default=None, help="test in this two-step scenario (default: the one the run trained in)"
     )
+    parser.add_argument(
+        "--average", default=None, help="e.g. 6,7,8,9,10: also play the mean of these rounds' kept networks"
+    )
     parser.add_argument("--json", type=Path, default=None, help="also write the summaries to this JSON file")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
     rounds = parse_rounds(args.rounds)
+    average = parse_rounds(args.average, "--average")
+    assert average != "all"
     result = compare(
-        args.run, args.episodes, args.seed, progress=not args.no_progress, rounds=rounds, test_env=args.env
+        args.run,
+        args.episodes,
+        args.seed,
+        progress=not args.no_progress,
+        rounds=rounds,
+        test_env=args.env,
+        average=average,
     )
     for name, summary in result.items():
         if "outcomes" in summary:

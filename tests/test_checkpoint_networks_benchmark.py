@@ -8,9 +8,12 @@ import json
 from pathlib import Path
 
 import pytest
+import torch
 
 from pydesc.learn.config import preset
+from pydesc.learn.runs import round_networks
 from pydesc.learn.sarsa import Trainer
+from pydesc.learn.weights import load_weights
 from tests.scripts import load_benchmark
 
 
@@ -63,16 +66,24 @@ def test_the_kept_round_networks_of_a_run_each_get_a_cell_beside_their_probe(tmp
     bench = load_benchmark("checkpoint_networks")
     run = _finished_tiny_run(tmp_path / "run", "two-step-isolation", "bottle", rounds=2)
     written = tmp_path / "rounds.json"
-    argv = [str(run), "--rounds", "all", "--episodes", "2", "--no-progress", "--json", str(written)]
-    result = bench.main(argv)
+    argv = [str(run), "--rounds", "all", "--average", "0,1", "--episodes", "2", "--no-progress"]
+    result = bench.main([*argv, "--json", str(written)])
     assert json.loads(written.read_text()) == result
-    assert list(result) == ["round 0", "round 1"]
+    assert list(result) == ["round 0", "round 1", "average of rounds 0,1"]
     for cell in result.values():
         assert cell["episodes"] == 2 and cell["successes"] + sum(cell["failures"].values()) == 2
     table = capsys.readouterr().out
-    assert "| 0 |" in table and "| 1 |" in table
+    assert "| round 0 |" in table and "| round 1 |" in table and "| average of rounds 0,1 | - |" in table
     assert "best-probe rule (over these rounds) picks round" in table
-    assert list(bench.compare(run, 1, 0, progress=False, rounds=[1])) == ["round 1"]
+    # The averaged network's weights are the rounds' mean; one round's mean is that round's
+    # network, so it plays the same cell.
+    first, second = (load_weights(path)[0].state_dict() for path in round_networks(run).values())
+    mean = bench.averaged_policy(run, [0, 1]).scorer.net.state_dict()
+    assert any(not torch.equal(first[k], second[k]) for k in first)
+    assert all(torch.allclose(mean[k], (first[k] + second[k]) / 2) for k in first)
+    alone = bench.compare(run, 2, 0, progress=False, rounds=[1], average=[1])
+    assert list(alone) == ["round 1", "average of rounds 1"]
+    assert alone["round 1"] == alone["average of rounds 1"]
     # Table 1's cross cell: the isolation run's round network tested in clutter.
     cross = bench.compare(run, 1, 0, progress=False, rounds=[1], test_env="two-step-clutter")
     assert cross["round 1"]["episodes"] == 1
@@ -82,3 +93,5 @@ def test_the_kept_round_networks_of_a_run_each_get_a_cell_beside_their_probe(tmp
         bench.compare(run, 1, 0, progress=False, rounds=[5])
     with pytest.raises(SystemExit, match="expected 'all' or round numbers"):
         bench.parse_rounds("last")
+    with pytest.raises(SystemExit, match="--average: expected round numbers"):
+        bench.parse_rounds("all", "--average")
