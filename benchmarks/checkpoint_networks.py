@@ -70,9 +70,11 @@ def checkpoint_policies(run_dir: Path, multi_step: bool, channels: int) -> list:
     return policies
 
 
-def kept_networks(run_dir: Path) -> dict[int, Path]:
-    """The run's kept round networks, or a clear exit if it has none."""
+def load_rounds(run_dir: Path, rounds: list[int] | Literal["all"]) -> dict:
+    """``{round: network}`` of ``rounds`` (or every kept round) from ``round-networks/``, each
+    file read once; a clear exit for a run without them or a round it did not keep."""
     from pydesc.learn.runs import ROUND_NETWORKS_DIR, round_networks
+    from pydesc.learn.weights import load_weights
 
     kept = round_networks(run_dir)
     if not kept:
@@ -80,47 +82,41 @@ def kept_networks(run_dir: Path) -> dict[int, Path]:
             f"{run_dir / ROUND_NETWORKS_DIR}: no round networks (the run was trained before "
             "they were kept, 2026-12-22); compare its checkpoint's networks without --rounds"
         )
-    return kept
-
-
-def _chosen(run_dir: Path, kept: dict[int, Path], rounds: list[int]) -> list[int]:
-    missing = sorted(set(rounds) - set(kept))
+    chosen = list(kept) if rounds == "all" else rounds
+    missing = sorted(set(chosen) - set(kept))
     if missing:
         raise SystemExit(f"{run_dir}: no network kept for round(s) {missing}; kept: {sorted(kept)}")
-    return rounds
+    return {r: load_weights(kept[r])[0] for r in chosen}
 
 
-def round_policies(run_dir: Path, rounds: list[int] | Literal["all"]) -> list:
-    """The networks of ``rounds`` (or every kept round) from ``round-networks/``, named
-    ``round N``."""
-    from pydesc.learn.policy import QPolicy
-    from pydesc.learn.weights import load_weights
+def averaged_network(nets: list):
+    """A copy of the last of ``nets`` whose floating-point weights are the mean of all of
+    theirs (computed in float32)."""
+    import copy
 
-    kept = kept_networks(run_dir)
-    chosen = _chosen(run_dir, kept, list(kept) if rounds == "all" else rounds)
-    return [QPolicy(load_weights(kept[r])[0], name=f"round {r}") for r in chosen]
-
-
-def averaged_policy(run_dir: Path, rounds: list[int]):
-    """The network whose floating-point weights are the mean of ``rounds``' kept networks
-    (computed in float32), named ``average of rounds a,b,c``."""
     import torch
 
-    from pydesc.learn.policy import QPolicy
-    from pydesc.learn.weights import load_weights
-
-    kept = kept_networks(run_dir)
-    chosen = _chosen(run_dir, kept, rounds)
-    if not chosen:
-        raise SystemExit("--average: name at least one round")
-    nets = [load_weights(kept[r])[0] for r in chosen]
     states = [net.state_dict() for net in nets]
     mean = {
         k: torch.stack([st[k].float() for st in states]).mean(0).to(v.dtype) if v.is_floating_point() else v
         for k, v in states[-1].items()
     }
-    nets[-1].load_state_dict(mean)
-    return QPolicy(nets[-1], name="average of rounds " + ",".join(map(str, chosen)))
+    averaged = copy.deepcopy(nets[-1])
+    averaged.load_state_dict(mean)
+    return averaged
+
+
+def averaged_policy(run_dir: Path, rounds: list[int]):
+    """The mean of ``rounds``' kept networks (:func:`averaged_network`) as a greedy policy,
+    named ``average of rounds a,b,c``."""
+    from pydesc.learn.policy import QPolicy
+
+    if not rounds:
+        raise SystemExit("--average: name at least one round")
+    nets = load_rounds(run_dir, rounds)
+    return QPolicy(
+        averaged_network(list(nets.values())), name="average of rounds " + ",".join(map(str, rounds))
+    )
 
 
 def compare(
@@ -139,6 +135,7 @@ def compare(
     ``test_env`` tests a two-step run in the other two-step scenario (Table 1's cross cells);
     ``average`` adds the mean of those rounds' networks (:func:`averaged_policy`)."""
     from pydesc.evaluation.harness import evaluate, evaluate_many
+    from pydesc.learn.policy import QPolicy
 
     env_id, overrides = env_overrides(run_dir)
     multi_step = env_id.startswith("multi-step")
@@ -149,7 +146,7 @@ def compare(
     if rounds is None:
         policies = checkpoint_policies(run_dir, multi_step, overrides["descriptor"].channels)
     else:
-        policies = round_policies(run_dir, rounds)
+        policies = [QPolicy(net, name=f"round {r}") for r, net in load_rounds(run_dir, rounds).items()]
     if average is not None:
         policies.append(averaged_policy(run_dir, average))
     if not multi_step:
@@ -184,15 +181,27 @@ def compare(
     return out
 
 
-def parse_rounds(text: str | None, option: str = "--rounds") -> list[int] | Literal["all"] | None:
+def parse_rounds(text: str | None) -> list[int] | Literal["all"] | None:
     """``--rounds``: absent → None (the checkpoint's two networks), ``all``, or ``3,7,11``."""
-    if text is None or (text == "all" and option == "--rounds"):
+    if text is None or text == "all":
         return text  # type: ignore[return-value]
+    try:
+        return parse_round_list(text, "--rounds")
+    except SystemExit:
+        raise SystemExit(f"--rounds: expected 'all' or round numbers like 3,7,11, got {text!r}") from None
+
+
+def parse_round_list(text: str, option: str) -> list[int]:
+    """``3,7,11`` → ``[3, 7, 11]``; a clear exit naming ``option`` otherwise."""
     try:
         return [int(part) for part in text.split(",")]
     except ValueError:
-        expected = "'all' or round numbers" if option == "--rounds" else "round numbers"
-        raise SystemExit(f"{option}: expected {expected} like 3,7,11, got {text!r}") from None
+        raise SystemExit(f"{option}: expected round numbers like 3,7,11, got {text!r}") from None
+
+
+def failures_text(cell: dict) -> str:
+    """``"sideways 3, collision 2"`` (the reasons that occurred), or ``"none"``."""
+    return ", ".join(f"{k} {v}" for k, v in cell["failures"].items() if v) or "none"
 
 
 def print_round_table(run_dir: Path, result: dict[str, dict]) -> None:
@@ -205,10 +214,11 @@ def print_round_table(run_dir: Path, result: dict[str, dict]) -> None:
     print("| network | probe | test success [95 %] | failures |\n|---|---|---|---|")
     for name, cell in result.items():
         r = int(name.split()[-1]) if name.startswith("round ") else None
-        failures = ", ".join(f"{k} {v}" for k, v in cell["failures"].items() if v) or "none"
         probe = None if r is None else metrics.get(r, {}).get("probe_success")
         probe_text = "-" if probe is None else f"{probe:.2f}"
-        print(f"| {name} | {probe_text} | {rate_text(cell['rate'], cell['interval'])} | {failures} |")
+        print(
+            f"| {name} | {probe_text} | {rate_text(cell['rate'], cell['interval'])} | {failures_text(cell)} |"
+        )
     rounds = [int(name.split()[-1]) for name in result if name.startswith("round ")]
     probes = {r: metrics[r]["probe_success"] for r in rounds if r in metrics}
     if probes:
@@ -244,8 +254,7 @@ def main(argv: list[str] | None = None) -> dict[str, dict]:
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
     rounds = parse_rounds(args.rounds)
-    average = parse_rounds(args.average, "--average")
-    assert average != "all"
+    average = None if args.average is None else parse_round_list(args.average, "--average")
     result = compare(
         args.run,
         args.episodes,
@@ -259,10 +268,8 @@ def main(argv: list[str] | None = None) -> dict[str, dict]:
         if "outcomes" in summary:
             print_summary(f"{args.run} {name}", summary)
         else:
-            failures = ", ".join(f"{k} {v}" for k, v in summary["failures"].items() if v) or "none"
-            print(
-                f"{args.run} {name}: {rate_text(summary['rate'], summary['interval'])}; failures: {failures}"
-            )
+            rate = rate_text(summary["rate"], summary["interval"])
+            print(f"{args.run} {name}: {rate}; failures: {failures_text(summary)}")
     if args.json is not None:
         args.json.write_text(json.dumps(result, indent=1) + "\n")
     if rounds is not None and all("outcomes" not in s for s in result.values()):

@@ -94,4 +94,4 @@ def test_the_kept_round_networks_of_a_run_each_get_a_cell_beside_their_probe(tmp
     with pytest.raises(SystemExit, match="expected 'all' or round numbers"):
         bench.parse_rounds("last")
     with pytest.raises(SystemExit, match="--average: expected round numbers"):
-        bench.parse_rounds("all", "--average")
+        bench.parse_round_list("all", "--average")
