@@ -89,33 +89,17 @@ def load_rounds(run_dir: Path, rounds: list[int] | Literal["all"]) -> dict:
     return {r: load_weights(kept[r])[0] for r in chosen}
 
 
-def averaged_network(nets: list):
-    """A copy of the last of ``nets`` whose floating-point weights are the mean of all of
-    theirs (computed in float32)."""
-    import copy
-
-    import torch
-
-    states = [net.state_dict() for net in nets]
-    mean = {
-        k: torch.stack([st[k].float() for st in states]).mean(0).to(v.dtype) if v.is_floating_point() else v
-        for k, v in states[-1].items()
-    }
-    averaged = copy.deepcopy(nets[-1])
-    averaged.load_state_dict(mean)
-    return averaged
-
-
 def averaged_policy(run_dir: Path, rounds: list[int]):
-    """The mean of ``rounds``' kept networks (:func:`averaged_network`) as a greedy policy,
+    """The mean of ``rounds``' kept networks (:func:`pydesc.learn.weights.average_networks`) as a greedy policy,
     named ``average of rounds a,b,c``."""
     from pydesc.learn.policy import QPolicy
+    from pydesc.learn.weights import average_networks
 
     if not rounds:
         raise SystemExit("--average: name at least one round")
     nets = load_rounds(run_dir, rounds)
     return QPolicy(
-        averaged_network(list(nets.values())), name="average of rounds " + ",".join(map(str, rounds))
+        average_networks(list(nets.values())), name="average of rounds " + ",".join(map(str, rounds))
     )
 
 

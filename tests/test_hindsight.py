@@ -4,6 +4,8 @@ and resumes exactly."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -194,3 +196,48 @@ def test_best_probe_export_needs_a_probe():
         preset("tiny", **{**MICRO, "probe_episodes": 0, "export": "best-probe"})
     with pytest.raises(ConfigError, match="export"):
         preset("tiny", export="best")
+
+
+def test_mean_of_last_export_averages_the_last_rounds_kept_networks(tmp_path):
+    from pydesc.learn.runs import CheckpointError
+    from pydesc.learn.weights import load_weights
+
+    config = preset("tiny", **{**MICRO, "rounds": 3, "export": "mean-of-last", "export_mean_rounds": 2})
+    trainer = Trainer(config, tmp_path / "m", progress=False)
+    trainer.train()
+    kept = round_networks(tmp_path / "m")
+    assert list(kept) == [0, 1, 2]
+    net, meta = load_weights(tmp_path / "m" / "weights.pt")
+    assert meta.provenance["averaged_rounds"] == [1, 2]
+    assert meta.provenance["exported_round"] is None and meta.provenance["exported_probe_success"] is None
+    one, two = (load_weights(kept[r])[0].state_dict() for r in (1, 2))
+    for k, v in net.state_dict().items():
+        if v.is_floating_point():
+            assert torch.allclose(v, (one[k] + two[k]) / 2, atol=1e-6), k
+    assert not all(torch.equal(one[k], two[k]) for k in one)  # a mean of two different networks
+    # More rounds asked for than the run has: all of them.
+    trainer.config = dataclasses.replace(config, export_mean_rounds=9)
+    assert trainer.averaged_network()[0] == [0, 1, 2]
+    # A missing round file is named, not averaged around.
+    kept[1].unlink()
+    with pytest.raises(CheckpointError, match=r"round\(s\) \[1\].*mean-of-last"):
+        trainer.export_weights(tmp_path / "m" / "again.pt")
+    with pytest.raises(ConfigError, match="export_mean_rounds"):
+        preset("tiny", **{**MICRO, "export_mean_rounds": 0})
+
+
+def test_average_networks_is_the_elementwise_mean_and_refuses_mismatches():
+    from pydesc.learn.networks import TwoStepQNet
+    from pydesc.learn.weights import WeightsError, average_networks
+
+    torch.manual_seed(0)
+    a, b, c = TwoStepQNet(channels=12), TwoStepQNet(channels=12), TwoStepQNet(channels=15)
+    mean = average_networks([a, b])
+    for k, v in mean.state_dict().items():
+        assert torch.allclose(v, (a.state_dict()[k] + b.state_dict()[k]) / 2, atol=1e-7), k
+    assert all(torch.equal(v, a.state_dict()[k]) for k, v in average_networks([a]).state_dict().items())
+    assert mean is not b and not torch.equal(next(b.parameters()), next(mean.parameters()))
+    with pytest.raises(WeightsError, match="no network"):
+        average_networks([])
+    with pytest.raises(WeightsError, match="other weights"):
+        average_networks([c, a])

@@ -39,7 +39,7 @@ OPTIMIZERS = ("sgd", "adam")
 BACKENDS = ("local", "ray")
 PLACE_LABELS = ("taken", "all", "terminal")
 GRASP_TARGETS = ("sarsa", "greedy-observed")
-EXPORTS = ("last", "best-probe")
+EXPORTS = ("last", "best-probe", "mean-of-last")
 
 # The multi-step environment's place checks, the paper's (pydesc.envs.multi_step.MultiStepConfig).
 MULTI_STEP_CHECKS: dict[str, Any] = {"temporary_upright": False, "static_box_walls": False}
@@ -136,9 +136,16 @@ class TrainConfig:
     probe_episodes: int = 20
     """Greedy episodes on fixed probe scenes (train pool) after each round, for the learning curve."""
     export: str = "last"
-    """Which round's network ``weights.pt`` holds: ``last`` (paper) or ``best-probe`` (ours: the
-    round with the highest probe success, the latest among ties — one round's SGD can undo the
-    last ones, e.g. a clutter bottle run fell from probe 0.95 to 0.55 in its final round)."""
+    """Which network ``weights.pt`` holds: ``last`` (paper: the last round's), ``best-probe``
+    (ours: the round with the highest probe success, the latest among ties — one round's SGD can
+    undo the last ones, e.g. a clutter bottle run fell from probe 0.95 to 0.55 in its final
+    round) or ``mean-of-last`` (ours: the mean of the last ``export_mean_rounds`` rounds' kept
+    networks' weights; on two bottle runs' first 100 test scenes per scenario it scored 382 of
+    400 against best-probe's 376 and the last round's 373, BENCHMARKS.md "Bottles in clutter,
+    re-trained with fresh Adam moments")."""
+    export_mean_rounds: int = 5
+    """With ``export="mean-of-last"``: how many final rounds' networks are averaged (fewer when
+    the run has fewer rounds)."""
     seed: int = 0
     workers: int = 1
     """Rollout processes (1 = in the training process)."""
@@ -272,6 +279,15 @@ class TrainConfig:
             raise ConfigError(f"invalid config `export`: {self.export!r}; want one of {EXPORTS}")
         if self.export == "best-probe" and self.probe_episodes == 0:
             raise ConfigError("invalid config `export`: 'best-probe' needs probe_episodes > 0")
+        if (
+            isinstance(self.export_mean_rounds, bool)
+            or not isinstance(self.export_mean_rounds, int)
+            or self.export_mean_rounds < 1
+        ):
+            raise ConfigError(
+                "invalid config `export_mean_rounds`: expected an integer >= 1, "
+                f"got {self.export_mean_rounds!r}"
+            )
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ConfigError(f"invalid config `seed`: expected a non-negative integer, got {self.seed!r}")
         if isinstance(self.torch_threads, bool) or self.torch_threads < 0:

@@ -59,6 +59,7 @@ from pydesc.learn.runs import (
     RunError,
     read_checkpoint,
     round_network_name,
+    round_networks,
     start_run_folder,
     write_round,
 )
@@ -657,16 +658,51 @@ class Trainer:
 
     def export_weights(self, path: Path, half: bool = False) -> Path:
         """The trained network with its metadata (:mod:`pydesc.learn.weights`): the last round's,
-        or with ``export="best-probe"`` the best-probed round's."""
+        with ``export="best-probe"`` the best-probed round's, with ``export="mean-of-last"`` the
+        mean of the last rounds' kept networks (:meth:`averaged_network`)."""
         c = self.config
+        if c.export == "mean-of-last":
+            rounds, state = self.averaged_network()
+            return self.save_network(path, state, None, half=half, averaged_rounds=rounds)
         state, exported_round = self.net.state_dict(), self.round - 1
         if c.export == "best-probe" and self.best_state is not None and self.best_round is not None:
             state, exported_round = self.best_state, self.best_round
         return self.save_network(path, state, exported_round, half=half)
 
-    def save_network(self, path: Path, state: dict[str, torch.Tensor], round_index: int, half: bool) -> Path:
+    def averaged_network(self) -> tuple[list[int], dict[str, torch.Tensor]]:
+        """The last ``export_mean_rounds`` finished rounds and the mean of their networks'
+        weights, read from ``round-networks/`` (float16 files, so the mean is the one that
+        ``benchmarks/checkpoint_networks.py --average`` measures). A :class:`CheckpointError`
+        names any round whose file is missing (a run trained before round networks were kept)."""
+        from pydesc.learn.weights import WeightsError, average_networks, load_weights
+
+        last = self.round - 1
+        rounds = list(range(max(0, last - self.config.export_mean_rounds + 1), last + 1))
+        kept = round_networks(self.run_dir)
+        missing = [r for r in rounds if r not in kept]
+        if not rounds or missing:
+            raise CheckpointError(
+                f"{self.run_dir / ROUND_NETWORKS_DIR}: no network kept for round(s) {missing or 'any'}, "
+                "so export='mean-of-last' cannot average them (runs keep them since 2026-12-22)"
+            )
+        try:
+            nets = [load_weights(kept[r])[0] for r in rounds]
+        except WeightsError as exc:
+            raise CheckpointError(f"export='mean-of-last': {exc}") from exc
+        return rounds, average_networks(nets).state_dict()
+
+    def save_network(
+        self,
+        path: Path,
+        state: dict[str, torch.Tensor],
+        round_index: int | None,
+        half: bool,
+        averaged_rounds: list[int] | None = None,
+    ) -> Path:
         """Round ``round_index``'s network (``state``) as a weights file with this run's
-        metadata; its provenance names the round and that round's probe success."""
+        metadata; its provenance names the round and that round's probe success. A mean of
+        rounds (``averaged_rounds``, ``round_index`` None) names those rounds instead; it was
+        never probed."""
         from pydesc.geometry import DescriptorConfig
         from pydesc.learn.weights import WeightsMetadata, save_weights
 
@@ -686,8 +722,9 @@ class Trainer:
                 "exported_round": round_index,
                 "trained_on": machines_of(self.metrics),
                 "exported_probe_success": self.metrics[round_index]["probe_success"]
-                if 0 <= round_index < len(self.metrics)
+                if round_index is not None and 0 <= round_index < len(self.metrics)
                 else None,
+                **({} if averaged_rounds is None else {"averaged_rounds": averaged_rounds}),
             },
         )
         plain.to(memory_format=torch.contiguous_format)  # type: ignore[call-overload]  # portable layout

@@ -55,6 +55,7 @@ __all__ = [
     "NETWORK_KINDS",
     "WeightsError",
     "WeightsMetadata",
+    "average_networks",
     "check_compatible",
     "descriptor_from_dict",
     "load_weights",
@@ -70,6 +71,29 @@ SCALE_SUFFIX = "@scale"
 
 SHIPPED_DIR = Path(__file__).resolve().parent.parent / "assets" / "weights"
 """Where the package's trained weights live."""
+
+
+def average_networks(nets: list[nn.Module]) -> nn.Module:
+    """A copy of the last of ``nets`` whose floating-point weights are the elementwise mean of
+    all of theirs, computed in float32 (the Q-networks have no batch statistics, so the mean is
+    a network as it stands). Used by ``export="mean-of-last"`` and
+    ``benchmarks/checkpoint_networks.py --average``. Raises :class:`WeightsError` for no network
+    or networks of different shapes."""
+    import copy
+
+    if not nets:
+        raise WeightsError("average_networks: no network to average")
+    states = [net.state_dict() for net in nets]
+    for i, st in enumerate(states[:-1]):
+        if {k: v.shape for k, v in st.items()} != {k: v.shape for k, v in states[-1].items()}:
+            raise WeightsError(f"average_networks: network {i} has other weights than the last one")
+    mean = {
+        k: torch.stack([st[k].float() for st in states]).mean(0).to(v.dtype) if v.is_floating_point() else v
+        for k, v in states[-1].items()
+    }
+    averaged = copy.deepcopy(nets[-1])
+    averaged.load_state_dict(mean)
+    return averaged
 
 
 def shipped_weights() -> dict[str, Path]:
