@@ -140,9 +140,9 @@ class TrainConfig:
     (ours: the round with the highest probe success, the latest among ties — one round's SGD can
     undo the last ones, e.g. a clutter bottle run fell from probe 0.95 to 0.55 in its final
     round) or ``mean-of-last`` (ours: the mean of the last ``export_mean_rounds`` rounds' kept
-    networks' weights; on two bottle runs' first 100 test scenes per scenario it scored 382 of
-    400 against best-probe's 376 and the last round's 373, BENCHMARKS.md "Bottles in clutter,
-    re-trained with fresh Adam moments")."""
+    networks' weights; on three bottle runs' first 100 test scenes per scenario it scored 579 of
+    600 against best-probe's 565 and the last round's 562, BENCHMARKS.md "Bottles in clutter
+    with the LV descriptor, re-trained with fresh Adam moments")."""
     export_mean_rounds: int = 5
     """With ``export="mean-of-last"``: how many final rounds' networks are averaged (fewer when
     the run has fewer rounds)."""
