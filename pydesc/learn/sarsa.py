@@ -680,9 +680,11 @@ class Trainer:
         rounds = list(range(max(0, last - self.config.export_mean_rounds + 1), last + 1))
         kept = round_networks(self.run_dir)
         missing = [r for r in rounds if r not in kept]
-        if not rounds or missing:
+        if not rounds:
+            raise CheckpointError("export='mean-of-last': no round has finished, nothing to average")
+        if missing:
             raise CheckpointError(
-                f"{self.run_dir / ROUND_NETWORKS_DIR}: no network kept for round(s) {missing or 'any'}, "
+                f"{self.run_dir / ROUND_NETWORKS_DIR}: no network kept for round(s) {missing}, "
                 "so export='mean-of-last' cannot average them (runs keep them since 2026-12-22)"
             )
         try:

@@ -33,6 +33,7 @@ without training first. How each was trained is in its metadata's provenance and
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import json
 import os
@@ -79,8 +80,6 @@ def average_networks(nets: list[nn.Module]) -> nn.Module:
     a network as it stands). Used by ``export="mean-of-last"`` and
     ``benchmarks/checkpoint_networks.py --average``. Raises :class:`WeightsError` for no network
     or networks of different shapes."""
-    import copy
-
     if not nets:
         raise WeightsError("average_networks: no network to average")
     states = [net.state_dict() for net in nets]
