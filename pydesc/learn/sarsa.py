@@ -678,10 +678,10 @@ class Trainer:
 
         last = self.round - 1
         rounds = list(range(max(0, last - self.config.export_mean_rounds + 1), last + 1))
-        kept = round_networks(self.run_dir)
-        missing = [r for r in rounds if r not in kept]
         if not rounds:
             raise CheckpointError("export='mean-of-last': no round has finished, nothing to average")
+        kept = round_networks(self.run_dir)
+        missing = [r for r in rounds if r not in kept]
         if missing:
             raise CheckpointError(
                 f"{self.run_dir / ROUND_NETWORKS_DIR}: no network kept for round(s) {missing}, "

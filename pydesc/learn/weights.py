@@ -83,8 +83,9 @@ def average_networks(nets: list[nn.Module]) -> nn.Module:
     if not nets:
         raise WeightsError("average_networks: no network to average")
     states = [net.state_dict() for net in nets]
+    shapes = {k: v.shape for k, v in states[-1].items()}
     for i, st in enumerate(states[:-1]):
-        if {k: v.shape for k, v in st.items()} != {k: v.shape for k, v in states[-1].items()}:
+        if {k: v.shape for k, v in st.items()} != shapes:
             raise WeightsError(f"average_networks: network {i} has other weights than the last one")
     mean = {
         k: torch.stack([st[k].float() for st in states]).mean(0).to(v.dtype) if v.is_floating_point() else v
