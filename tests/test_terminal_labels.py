@@ -138,6 +138,11 @@ def test_terminal_labels_are_multi_step_only_and_the_laptop_preset_uses_them():
         preset("tiny", "two-step-isolation", optimizer="sgd", fused_adam=True)
     assert preset("paper", "multi-step-isolation").place_labels == "taken"
     assert preset("laptop", "two-step-isolation").place_labels == "all"
+    # Two-step runs export the mean of their last rounds (measured on four bottle cells); the
+    # multi-step runs, never measured that way, keep the best-probed round.
+    two_step = preset("laptop", "two-step-clutter")
+    assert (two_step.export, two_step.export_mean_rounds) == ("mean-of-last", 5)
+    assert laptop.export == "best-probe"
 
 
 def test_batched_q_with_distinct_images_once_equals_the_plain_forward_pass(tmp_path):

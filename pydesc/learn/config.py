@@ -376,6 +376,9 @@ _MULTI_STEP_LAPTOP = {
     "gamma": 0.98,
     "sgd_steps": 600,
     "fused_adam": True,
+    # Not the two-step preset's mean-of-last: no multi-step run has measured it, and a regrasp
+    # run's late rounds can break its probe (BENCHMARKS.md "Hindsight labels for temporary places").
+    "export": "best-probe",
 }
 
 _MULTI_STEP: dict[str, dict[str, Any]] = {"paper": _MULTI_STEP_PAPER, "laptop": _MULTI_STEP_LAPTOP}
@@ -409,8 +412,11 @@ PRESETS: dict[str, dict[str, Any]] = {
     # held grasp is labelled with the reward of all 42 places, and 20 unchosen candidates per scene
     # are labelled too — so one image-branch pass per SGD sample teaches 43 outputs. 12 rounds of
     # 50 scenes × 20 episodes, 1000 Adam steps each, ε 1.0 → 0.1 by 0.1, a last greedy round:
-    # ~2.5 min per round here; weights.pt is the best-probed round's network. Multi-step runs get
-    # terminal hindsight labels instead (_MULTI_STEP_LAPTOP: places move objects).
+    # ~2.5 min per round here. weights.pt is the mean of the last 5 rounds' networks (since
+    # 2026-12-22; the best-probed round's before): on four full 300-episode bottle cells the mean
+    # scored 1186 of 1200 against the best-probed networks' 1146 (BENCHMARKS.md "Bottles in
+    # clutter, re-trained with fresh Adam moments"). Multi-step runs get terminal hindsight labels
+    # instead (_MULTI_STEP_LAPTOP: places move objects) and keep the best-probed round.
     "laptop": {
         "place_labels": "all",
         "hindsight_grasps": 20,
@@ -427,7 +433,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "eps_min": 0.1,
         "greedy_last_rounds": 1,
         "probe_episodes": 20,
-        "export": "best-probe",
+        "export": "mean-of-last",
         "workers": 2,
         # Since 2026-12-20: Adam's moments carried into a round whose lr is reset to 8× its
         # end-of-round value broke the mug clutter-LV run at round 1 in two seeds
