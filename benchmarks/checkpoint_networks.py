@@ -73,8 +73,7 @@ def checkpoint_policies(run_dir: Path, multi_step: bool, channels: int) -> list:
 def load_rounds(run_dir: Path, rounds: list[int] | Literal["all"]) -> dict:
     """``{round: network}`` of ``rounds`` (or every kept round) from ``round-networks/``, each
     file read once; a clear exit for a run without them or a round it did not keep."""
-    from pydesc.learn.runs import ROUND_NETWORKS_DIR, round_networks
-    from pydesc.learn.weights import load_weights
+    from pydesc.learn.runs import ROUND_NETWORKS_DIR, CheckpointError, load_round_networks, round_networks
 
     kept = round_networks(run_dir)
     if not kept:
@@ -82,11 +81,10 @@ def load_rounds(run_dir: Path, rounds: list[int] | Literal["all"]) -> dict:
             f"{run_dir / ROUND_NETWORKS_DIR}: no round networks (the run was trained before "
             "they were kept, 2026-12-22); compare its checkpoint's networks without --rounds"
         )
-    chosen = list(kept) if rounds == "all" else rounds
-    missing = sorted(set(chosen) - set(kept))
-    if missing:
-        raise SystemExit(f"{run_dir}: no network kept for round(s) {missing}; kept: {sorted(kept)}")
-    return {r: load_weights(kept[r])[0] for r in chosen}
+    try:
+        return load_round_networks(run_dir, list(kept) if rounds == "all" else rounds)
+    except CheckpointError as exc:
+        raise SystemExit(str(exc)) from None
 
 
 def averaged_policy(run_dir: Path, rounds: list[int]):

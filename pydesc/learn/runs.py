@@ -23,6 +23,7 @@ __all__ = [
     "METRICS_NAME",
     "ROUND_NETWORKS_DIR",
     "RunError",
+    "load_round_networks",
     "read_checkpoint",
     "read_metrics",
     "round_network_name",
@@ -60,6 +61,25 @@ def round_networks(run_dir: Path) -> dict[int, Path]:
         if digits.isdigit():
             found[int(digits)] = path
     return dict(sorted(found.items()))
+
+
+def load_round_networks(run_dir: Path, rounds: Sequence[int]) -> dict[int, Any]:
+    """``{round: network}`` of ``rounds`` from ``run_dir``'s round networks, each file read once.
+    A :class:`CheckpointError` names the rounds without a kept file, or the file that does not
+    load. Shared by ``export="mean-of-last"`` and ``benchmarks/checkpoint_networks.py``."""
+    from pydesc.learn.weights import WeightsError, load_weights
+
+    kept = round_networks(run_dir)
+    missing = sorted(set(rounds) - set(kept))
+    if missing:
+        raise CheckpointError(
+            f"{Path(run_dir) / ROUND_NETWORKS_DIR}: no network kept for round(s) {missing}; "
+            f"kept: {list(kept)}"
+        )
+    try:
+        return {r: load_weights(kept[r])[0] for r in rounds}
+    except WeightsError as exc:
+        raise CheckpointError(str(exc)) from exc
 
 
 def start_run_folder(run_dir: Path, config: TrainConfig) -> None:

@@ -57,9 +57,9 @@ from pydesc.learn.runs import (
     ROUND_NETWORKS_DIR,
     CheckpointError,
     RunError,
+    load_round_networks,
     read_checkpoint,
     round_network_name,
-    round_networks,
     start_run_folder,
     write_round,
 )
@@ -674,23 +674,18 @@ class Trainer:
         weights, read from ``round-networks/`` (float16 files, so the mean is the one that
         ``benchmarks/checkpoint_networks.py --average`` measures). A :class:`CheckpointError`
         names any round whose file is missing (a run trained before round networks were kept)."""
-        from pydesc.learn.weights import WeightsError, average_networks, load_weights
+        from pydesc.learn.weights import average_networks
 
         last = self.round - 1
         rounds = list(range(max(0, last - self.config.export_mean_rounds + 1), last + 1))
         if not rounds:
             raise CheckpointError("export='mean-of-last': no round has finished, nothing to average")
-        kept = round_networks(self.run_dir)
-        missing = [r for r in rounds if r not in kept]
-        if missing:
-            raise CheckpointError(
-                f"{self.run_dir / ROUND_NETWORKS_DIR}: no network kept for round(s) {missing}, "
-                "so export='mean-of-last' cannot average them (runs keep them since 2026-12-22)"
-            )
         try:
-            nets = [load_weights(kept[r])[0] for r in rounds]
-        except WeightsError as exc:
-            raise CheckpointError(f"export='mean-of-last': {exc}") from exc
+            nets = list(load_round_networks(self.run_dir, rounds).values())
+        except CheckpointError as exc:
+            raise CheckpointError(
+                f"{exc}; export='mean-of-last' cannot average them (runs keep them since 2026-12-22)"
+            ) from exc
         return rounds, average_networks(nets).state_dict()
 
     def save_network(
