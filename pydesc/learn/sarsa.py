@@ -683,8 +683,11 @@ class Trainer:
         try:
             nets = list(load_round_networks(self.run_dir, rounds).values())
         except CheckpointError as exc:
+            # One wording for both causes (a missing round file, a file that does not load):
+            # load_round_networks already names which.
             raise CheckpointError(
-                f"{exc}; export='mean-of-last' cannot average them (runs keep them since 2026-12-22)"
+                f"{exc} (export='mean-of-last' averages rounds {rounds}' kept networks; "
+                "runs keep them since 2026-12-22)"
             ) from exc
         return rounds, average_networks(nets).state_dict()
 
