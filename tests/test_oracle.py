@@ -89,6 +89,35 @@ def test_top_grasp_assume_finds_the_bottle_and_attaches_it_rigidly(scene):
     np.testing.assert_allclose(T @ out.T_hand_object, scene.poses[0], atol=1e-12)
 
 
+def _rotation_error(T: np.ndarray) -> float:
+    R = np.asarray(T)[:3, :3]
+    return float(np.abs(R.T @ R - np.eye(3)).max())
+
+
+def test_a_hand_pose_at_the_edge_of_so3_gives_a_rigid_in_hand_pose_that_places(scene, spot):
+    # Float32 candidates and float32 physics each sit within check_pose's 1e-6 of a rotation;
+    # composed, they once landed at 1.02e-6 and stopped a training run at a place query
+    # (2026-12-24). The oracle projects the in-hand pose onto SO(3), so drift never compounds.
+    T = _top_grasp(scene)
+    stretch = np.eye(3) + np.diag([4.9e-7, -4.9e-7, 4.9e-7])  # RᵀR off by ≈ 9.8e-7: still accepted
+    T[:3, :3] = T[:3, :3] @ stretch
+    check_pose(T, "T")
+    assert _rotation_error(np.linalg.inv(T) @ scene.poses[0]) > 9e-7  # what the oracle composes
+    out = reach_grasp(scene, T, "assume")
+    assert out.success and out.T_hand_object is not None
+    assert _rotation_error(out.T_hand_object) < 1e-12
+    np.testing.assert_allclose(T @ out.T_hand_object, scene.poses[0], atol=1e-6)
+    outcomes = [reach_place(scene, 0, out.T_hand_object, P) for P in two_step_place_set(spot)[:21]]
+    assert any(o.success for o in outcomes)  # and no "not a proper rigid transform" on the way
+
+
+def test_check_pose_names_how_far_a_pose_is_off_so3():
+    T = np.eye(4)
+    T[:3, :3] *= 1.0 + 2e-6
+    with pytest.raises(ValueError, match=r"T_x.*SO\(3\).*RᵀR − I\| = 4e-06 \(tolerance 1e-6\)"):
+        check_pose(T, "T_x")
+
+
 def test_top_grasp_then_down_place_at_the_right_height_succeeds_and_too_high_or_low_fail(scene, spot):
     grasp = reach_grasp(scene, _top_grasp(scene), "assume")
     places = two_step_place_set(spot)[:21]  # the down family

@@ -7,6 +7,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from pydesc.objects.generator import generate_bottle, generate_mug
+from pydesc.sim.collision import nearest_rigid
 from pydesc.sim.grasps import GraspConfig, grasp_oracle, reach_grasp
 from pydesc.sim.gripper import GripperConfig, simulate_grasp
 from pydesc.sim.places import free_table_spot, place_oracle, reach_place, two_step_place_set
@@ -59,7 +60,8 @@ def test_physics_top_grasp_lifts_the_upright_bottle_and_reads_back_its_in_handha
 
 def test_physics_grasps_are_deterministic(scene, top_grasp):
     again = simulate_grasp(scene.physics(), 0, _top_grasp(scene))
-    np.testing.assert_array_equal(again.T_hand_object, top_grasp.T_hand_object)
+    # The oracle hands out the read-back pose projected onto SO(3) (float32 physics drifts off it).
+    np.testing.assert_array_equal(nearest_rigid(again.T_hand_object), top_grasp.T_hand_object)
 
 
 def test_physics_grasp_that_misses_the_bottle_fails(scene):

@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from pydesc.geometry import HandGeometry
 from pydesc.objects.model import ObjectModel
-from pydesc.sim.collision import check_pose, scene_collision
+from pydesc.sim.collision import check_pose, nearest_rigid, scene_collision
 from pydesc.sim.gripper import GripperConfig, simulate_grasp
 from pydesc.sim.hand import inner_aperture_m
 from pydesc.sim.physics import PhysicsConfig
@@ -180,7 +180,10 @@ class GraspOracle:
             mine = inside & (self._owners == index)
             if not self._antipodal(local[mine, 1], self._normals[mine] @ T[:3, :3]):
                 return GraspOutcome(False, index, "not antipodal", None, mode)
-        T_hand_object = np.linalg.inv(T) @ self.scene.poses[index]
+        # Projected onto SO(3): the hand pose (float32 candidates) and the settled object pose
+        # (float32 physics) each sit within check_pose's 1e-6 of a rotation, but their composition
+        # can land just outside it (1.02e-6 stopped a training run at a place query, 2026-12-24).
+        T_hand_object = nearest_rigid(np.linalg.inv(T) @ self.scene.poses[index])
         return GraspOutcome(True, index, "ok", T_hand_object, mode)
 
     def _physics(self, T: NDArray[np.float64], index: int) -> GraspOutcome:
@@ -193,9 +196,9 @@ class GraspOracle:
             if self.collision.hand_collisions(pose, cfg.hand).any:
                 return GraspOutcome(False, index, "hand collision", None, "physics")
         sim = simulate_grasp(self.scene.physics(cfg.physics), index, T, cfg.hand, cfg.gripper)
-        return GraspOutcome(
-            sim.success, index, sim.reason, sim.T_hand_object if sim.success else None, "physics"
-        )
+        # Read back from float32 physics: projected onto SO(3) like the static modes' pose.
+        T_hand_object = nearest_rigid(sim.T_hand_object) if sim.success else None
+        return GraspOutcome(sim.success, index, sim.reason, T_hand_object, "physics")
 
     def _antipodal(self, y: NDArray[np.float64], normals_hand: NDArray[np.float64]) -> bool:
         """Closing the fingers along y, each stops at the extreme surface point on its side; the grasp
