@@ -95,9 +95,10 @@ def _rotation_error(T: np.ndarray) -> float:
 
 
 def test_a_hand_pose_at_the_edge_of_so3_gives_a_rigid_in_hand_pose_that_places(scene, spot):
-    # Float32 candidates and float32 physics each sit within check_pose's 1e-6 of a rotation;
-    # composed, they once landed at 1.02e-6 and stopped a training run at a place query
-    # (2026-12-24). The oracle projects the in-hand pose onto SO(3), so drift never compounds.
+    # Settled poses from float32 physics sit up to ~1e-6 off SO(3); an in-hand pose composed
+    # from one once landed at 1.02e-6, past check_pose's 1e-6, and stopped a training run at a
+    # place query (2026-12-24). The oracle projects the in-hand pose onto SO(3). Here the drift
+    # is put into the hand pose, which the oracle composes the same way.
     T = _top_grasp(scene)
     stretch = np.eye(3) + np.diag([4.9e-7, -4.9e-7, 4.9e-7])  # RᵀR off by ≈ 9.8e-7: still accepted
     T[:3, :3] = T[:3, :3] @ stretch

@@ -180,9 +180,10 @@ class GraspOracle:
             mine = inside & (self._owners == index)
             if not self._antipodal(local[mine, 1], self._normals[mine] @ T[:3, :3]):
                 return GraspOutcome(False, index, "not antipodal", None, mode)
-        # Projected onto SO(3): the hand pose (float32 candidates) and the settled object pose
-        # (float32 physics) each sit within check_pose's 1e-6 of a rotation, but their composition
-        # can land just outside it (1.02e-6 stopped a training run at a place query, 2026-12-24).
+        # Projected onto SO(3): a settled object pose comes from a float32 physics quaternion and
+        # sits up to ~1e-6 off a rotation (5.2e-7 in a 3-bottle clutter scene; candidate poses are
+        # exact), and the composition inherits it: 1.02e-6, past check_pose's 1e-6, stopped a
+        # training run at a place query (2026-12-24).
         T_hand_object = nearest_rigid(np.linalg.inv(T) @ self.scene.poses[index])
         return GraspOutcome(True, index, "ok", T_hand_object, mode)
 
