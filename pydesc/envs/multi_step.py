@@ -402,7 +402,7 @@ class MultiStepEnv:
         if not held.success or held.T_hand_object is None or not np.isfinite(held.T_hand_object).all():
             return 0.0
         assert held.object_index is not None
-        T_ho = nearest_rigid(held.T_hand_object)
+        T_ho = held.T_hand_object  # the grasp oracle hands it out projected onto SO(3)
         return max(
             float(
                 current.box_checker.outcome(
@@ -584,12 +584,9 @@ class MultiStepEnv:
             ep.phase = PHASE_DONE
             info["is_success"] = False
             return self._observation(), 0.0, True, False, info
-        # Exactly rigid in-hand pose: settled object poses come from float32 physics (rigid to only
-        # ~3e-8 to 3e-7 in 8 scenes measured; the grasp frames are float64, rigid to 1e-15), a
-        # multi-step episode composes poses again after every temporary place, and past
-        # check_pose's 1e-6 the place oracle refused the held pose (a training round crashed).
-        assert out.T_hand_object is not None
-        out = replace(out, T_hand_object=nearest_rigid(out.T_hand_object))
+        # The in-hand pose is exactly rigid: the grasp oracle projects it onto SO(3) (settled
+        # object poses come from float32 physics); a pose re-composed after a temporary place is
+        # projected where it is made (_scene_after_temporary).
         ep.held, ep.held_descriptor = out, ep.current.descriptors[index]
         ep.on_table_after_temporary, ep.phase = False, PHASE_PLACE
         ep.after_temporary, ep.sensing_after_place = {}, {}

@@ -42,14 +42,15 @@ def check_pose(T: ArrayLike, name: str) -> NDArray[np.float64]:
         raise ValueError(f"invalid argument `{name}`: the pose has non-finite entries (NaN or inf)")
     R = a[:3, :3]
     # Plain max-abs tests: np.allclose costs ~10 µs each, which would dominate a memoized query.
-    orthonormal = float(np.abs(R.T @ R - np.eye(3)).max()) <= 1e-6
+    rotation_error = float(np.abs(R.T @ R - np.eye(3)).max())
+    orthonormal = rotation_error <= 1e-6
     bottom_row = float(np.abs(a[3] - (0.0, 0.0, 0.0, 1.0)).max()) <= 1e-9
     (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = R.tolist()
     det = a0 * (b1 * c2 - b2 * c1) - a1 * (b0 * c2 - b2 * c0) + a2 * (b0 * c1 - b1 * c0)
     if not (orthonormal and bottom_row and det > 0.0):
         raise ValueError(
             f"invalid argument `{name}`: not a proper rigid transform (rotation not in SO(3): "
-            f"max |RᵀR − I| = {float(np.abs(R.T @ R - np.eye(3)).max()):.3g} (tolerance 1e-6), "
+            f"max |RᵀR − I| = {rotation_error:.3g} (tolerance 1e-6), "
             f"det R = {det:.9g}, bottom row {a[3].tolist()})"
         )
     return np.ascontiguousarray(a)
