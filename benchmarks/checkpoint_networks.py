@@ -4,7 +4,8 @@ With ``--rounds`` (``all`` or e.g. ``3,7,11``) the networks are instead the roun
 the run folder's ``round-networks/`` (kept since 2026-12-22), each beside its probe success:
 which round would an export rule have been right to pick? ``--average 6,7,8,9,10`` adds the
 network whose weights are the mean of those rounds' (an export rule that picks no single round:
-the networks have no batch statistics to re-estimate).
+the networks have no batch statistics to re-estimate); ``--rounds none --average 7,8,9,10,11``
+plays that network alone (a mean-of-last run's export, e.g. another seed's on Table 1's scenes).
 
 - A multi-step run is summarised like ``regrasp_choices.py`` (outcomes, temporary places used,
   success by initial face). For a run whose last round broke its probe (issue 6; BENCHMARKS.md
@@ -17,6 +18,7 @@ the networks have no batch statistics to re-estimate).
 Run:  python benchmarks/checkpoint_networks.py runs/reproduce/mug-regrasp-lv-tl64-s0 [--episodes 30]
       python benchmarks/checkpoint_networks.py runs/reproduce/mug-isolation-unknown-s0 --episodes 300
       python benchmarks/checkpoint_networks.py runs/reproduce/bottle-isolation-lv-s0 --rounds all --episodes 100
+      python benchmarks/checkpoint_networks.py runs/reproduce/bottle-isolation-s1 --rounds none --average 7,8,9,10,11 --episodes 300 --env two-step-clutter
 """
 
 from __future__ import annotations
@@ -131,6 +133,8 @@ def compare(
         policies = [QPolicy(net, name=f"round {r}") for r, net in load_rounds(run_dir, rounds).items()]
     if average is not None:
         policies.append(averaged_policy(run_dir, average))
+    if not policies:
+        raise SystemExit("nothing to play: --rounds none needs --average")
     if not multi_step:
         # Both networks play each scene in turn: one scene build per episode.
         comparison = evaluate_many(
@@ -164,13 +168,18 @@ def compare(
 
 
 def parse_rounds(text: str | None) -> list[int] | Literal["all"] | None:
-    """``--rounds``: absent → None (the checkpoint's two networks), ``all``, or ``3,7,11``."""
+    """``--rounds``: absent → None (the checkpoint's two networks), ``all``, ``none`` → ``[]``
+    (only the ``--average`` network: a mean-of-last run's exported network alone), or ``3,7,11``."""
     if text is None or text == "all":
         return text  # type: ignore[return-value]
+    if text == "none":
+        return []
     try:
         return parse_round_list(text, "--rounds")
     except SystemExit:
-        raise SystemExit(f"--rounds: expected 'all' or round numbers like 3,7,11, got {text!r}") from None
+        raise SystemExit(
+            f"--rounds: expected 'all', 'none' or round numbers like 3,7,11, got {text!r}"
+        ) from None
 
 
 def parse_round_list(text: str, option: str) -> list[int]:
@@ -224,7 +233,8 @@ def main(argv: list[str] | None = None) -> dict[str, dict]:
     parser.add_argument(
         "--rounds",
         default=None,
-        help="'all' or e.g. 3,7,11: the rounds' kept networks instead of the checkpoint's",
+        help="'all' or e.g. 3,7,11: the rounds' kept networks instead of the checkpoint's; "
+        "'none': only the --average network",
     )
     parser.add_argument(
         "--env", default=None, help="test in this two-step scenario (default: the one the run trained in)"

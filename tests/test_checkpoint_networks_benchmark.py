@@ -84,6 +84,11 @@ def test_the_kept_round_networks_of_a_run_each_get_a_cell_beside_their_probe(tmp
     alone = bench.compare(run, 2, 0, progress=False, rounds=[1], average=[1])
     assert list(alone) == ["round 1", "average of rounds 1"]
     assert alone["round 1"] == alone["average of rounds 1"]
+    # --rounds none: the averaged network alone (a mean-of-last export), the same cell.
+    only = bench.main([str(run), "--rounds", "none", "--average", "1", "--episodes", "2", "--no-progress"])
+    assert only == {"average of rounds 1": alone["average of rounds 1"]}
+    with pytest.raises(SystemExit, match="--rounds none needs --average"):
+        bench.compare(run, 1, 0, progress=False, rounds=bench.parse_rounds("none"))
     # Table 1's cross cell: the isolation run's round network tested in clutter.
     cross = bench.compare(run, 1, 0, progress=False, rounds=[1], test_env="two-step-clutter")
     assert cross["round 1"]["episodes"] == 1
@@ -91,7 +96,7 @@ def test_the_kept_round_networks_of_a_run_each_get_a_cell_beside_their_probe(tmp
         bench.compare(run, 1, 0, progress=False, rounds=[1], test_env="multi-step-isolation")
     with pytest.raises(SystemExit, match=r"no network kept for round\(s\) \[5\]"):
         bench.compare(run, 1, 0, progress=False, rounds=[5])
-    with pytest.raises(SystemExit, match="expected 'all' or round numbers"):
+    with pytest.raises(SystemExit, match="expected 'all', 'none' or round numbers"):
         bench.parse_rounds("last")
     with pytest.raises(SystemExit, match="--average: expected round numbers"):
         bench.parse_round_list("all", "--average")
