@@ -35,14 +35,15 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # benchmarks/ is not a package
 from checkpoint_networks import averaged_policy, env_overrides, parse_round_list  # noqa: E402
 
-PLACE_HEIGHTS_CM = list(range(5, 26))
-"""The two-step place set's heights (slots 0–20 hand down, 21–41 hand sideways)."""
 _COS_30 = float(np.cos(np.radians(30.0)))
 
 
 def place_name(place_id: int) -> str:
-    family = "down" if place_id < len(PLACE_HEIGHTS_CM) else "side"
-    return f"{family} {PLACE_HEIGHTS_CM[place_id % len(PLACE_HEIGHTS_CM)]} cm"
+    """``"side 8 cm"``: the family and grasp-frame height of a two-step place slot."""
+    from pydesc.sim.places import two_step_place_slot
+
+    family, height = two_step_place_slot(place_id)
+    return f"{family} {round(100.0 * height)} cm"
 
 
 def grasp_kind(T_world_hand: np.ndarray, T_world_object: np.ndarray) -> str:

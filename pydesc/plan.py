@@ -61,15 +61,11 @@ from pydesc.learn.weights import (
 )
 from pydesc.pointclouds import cloud_from_views, load_views
 from pydesc.sim.physics import PhysicsConfig
-from pydesc.sim.places import PLACE_FAMILIES, hand_clears_table, two_step_place_set
+from pydesc.sim.places import hand_clears_table, two_step_place_set, two_step_place_slot
 
 __all__ = ["PLAN_FORMAT", "default_place_spot", "plan", "plan_main", "score_grasps", "score_places"]
 
 PLAN_FORMAT = "pydesc-plan/1"
-
-_PLACE_HEIGHTS_M = 0.05 + 0.01 * np.arange(PLACE_SET_SIZE // len(PLACE_FAMILIES))
-"""Heights of the grasp frame above the table per family, metres (paper: 5–25 cm in 1 cm steps)."""
-
 
 # ----------------------------------------------------------------------------- inputs
 
@@ -172,12 +168,8 @@ def _pose_json(T: NDArray[np.float64]) -> dict[str, Any]:
 
 
 def _slot_json(slot: int) -> dict[str, Any]:
-    per_family = len(_PLACE_HEIGHTS_M)
-    return {
-        "slot": int(slot),
-        "family": PLACE_FAMILIES[slot // per_family],
-        "height_m": round(float(_PLACE_HEIGHTS_M[slot % per_family]), 6),
-    }
+    family, height = two_step_place_slot(slot)
+    return {"slot": int(slot), "family": family, "height_m": round(height, 6)}
 
 
 def _grasps_json(

@@ -22,6 +22,7 @@ from pydesc.sim.places import (
     start_spot,
     temporary_place_set,
     two_step_place_set,
+    two_step_place_slot,
 )
 from pydesc.sim.scenes import SettledScene, make_clutter_scene, make_isolation_scene
 from pydesc.sim.sensing import sense_scene
@@ -229,6 +230,13 @@ def test_two_step_place_set_has_42_rigid_poses_with_the_grasp_frame_at_the_heigh
     np.testing.assert_allclose(P[21:, :3, 2], np.broadcast_to([0, 0, 1.0], (21, 3)))  # side: z up
     assert np.allclose(P[21:, 2, 0], 0.0)  # side: approach horizontal
     assert temporary_place_set(spot).shape == (32, 4, 4)
+    # Each slot's name is its pose: the family from the approach, the height from the grasp frame.
+    for slot, T in enumerate(P):
+        family, height = two_step_place_slot(slot)
+        assert family == ("down" if np.isclose(T[2, 0], -1.0) else "side")
+        assert height == pytest.approx(grasp_frame[slot, 2], abs=1e-12)
+    with pytest.raises(ValueError, match="slot"):
+        two_step_place_slot(42)
 
 
 def test_temporary_place_back_at_the_start_spot_puts_the_bottle_where_it_was(scene):

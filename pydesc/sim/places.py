@@ -51,6 +51,7 @@ __all__ = [
     "PlaceConfig",
     "PlaceOracle",
     "PlaceOutcome",
+    "TWO_STEP_PLACE_HEIGHTS_M",
     "free_table_spot",
     "hand_clears_table",
     "place_oracle",
@@ -60,6 +61,7 @@ __all__ = [
     "start_spot",
     "temporary_place_set",
     "two_step_place_set",
+    "two_step_place_slot",
 ]
 
 PLACE_MODES = ("static", "physics")
@@ -114,9 +116,24 @@ def place_set(
     return np.stack(poses) if poses else np.zeros((0, 4, 4))
 
 
+TWO_STEP_PLACE_HEIGHTS_M = _heights(0.05, 0.25, 0.01)
+"""Paper: the two-step places put the grasp frame 5–25 cm above the table in 1 cm steps (per
+family, in slot order)."""
+
+
 def two_step_place_set(spot_xy: ArrayLike, hand: HandGeometry = PAPER_HAND) -> NDArray[np.float64]:
     """Paper's two-step place set: down and side, heights 5–25 cm in 1 cm steps: ``(42, 4, 4)``."""
-    return place_set(spot_xy, _heights(0.05, 0.25, 0.01), hand)
+    return place_set(spot_xy, TWO_STEP_PLACE_HEIGHTS_M, hand)
+
+
+def two_step_place_slot(slot: int) -> tuple[str, float]:
+    """The family and grasp-frame height (metres) of slot ``slot`` of :func:`two_step_place_set`."""
+    per_family = len(TWO_STEP_PLACE_HEIGHTS_M)
+    if not 0 <= int(slot) < per_family * len(PLACE_FAMILIES):
+        raise ValueError(
+            f"invalid argument `slot`: {slot} out of range [0, {per_family * len(PLACE_FAMILIES)})"
+        )
+    return PLACE_FAMILIES[int(slot) // per_family], float(TWO_STEP_PLACE_HEIGHTS_M[int(slot) % per_family])
 
 
 def temporary_place_set(spot_xy: ArrayLike, hand: HandGeometry = PAPER_HAND) -> NDArray[np.float64]:
