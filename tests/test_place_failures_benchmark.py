@@ -9,8 +9,8 @@ import json
 import numpy as np
 import pytest
 
-from pydesc.learn.config import preset
 from pydesc.learn.sarsa import Trainer
+from tests.one_scene import one_scene_config
 from tests.scripts import load_benchmark
 
 bench = load_benchmark("place_failures")
@@ -80,18 +80,8 @@ def test_place_names_cover_both_families():
 
 
 def test_a_tiny_run_s_lost_places_are_each_reported(tmp_path, capsys):
-    cfg = preset(
-        "tiny",
-        "two-step-isolation",
-        rounds=1,
-        scenes_per_round=1,
-        episodes_per_scene=2,
-        sgd_steps=2,
-        probe_episodes=1,
-        env={"category": "bottle", "n_samples": 30},
-    )
     run = tmp_path / "run"
-    Trainer(cfg, run, progress=False).train()
+    Trainer(one_scene_config(rounds=1, sgd_steps=2), run, progress=False).train()
     written = tmp_path / "report.json"
     report = bench.main(
         [str(run), "--average", "0", "--episodes", "3", "--no-progress", "--json", str(written)]
