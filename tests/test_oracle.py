@@ -21,6 +21,7 @@ from pydesc.sim.places import (
     remove_table_collisions,
     start_spot,
     temporary_place_set,
+    TWO_STEP_PLACE_HEIGHTS_M,
     two_step_place_set,
     two_step_place_slot,
 )
@@ -237,6 +238,7 @@ def test_two_step_place_set_has_42_rigid_poses_with_the_grasp_frame_at_the_heigh
         assert height == pytest.approx(grasp_frame[slot, 2], abs=1e-12)
     with pytest.raises(ValueError, match="slot"):
         two_step_place_slot(42)
+    assert not TWO_STEP_PLACE_HEIGHTS_M.flags.writeable
 
 
 def test_temporary_place_back_at_the_start_spot_puts_the_bottle_where_it_was(scene):

@@ -118,7 +118,8 @@ def place_set(
 
 TWO_STEP_PLACE_HEIGHTS_M = _heights(0.05, 0.25, 0.01)
 """Paper: the two-step places put the grasp frame 5–25 cm above the table in 1 cm steps (per
-family, in slot order)."""
+family, in slot order). Read-only: a shared constant."""
+TWO_STEP_PLACE_HEIGHTS_M.setflags(write=False)
 
 
 def two_step_place_set(spot_xy: ArrayLike, hand: HandGeometry = PAPER_HAND) -> NDArray[np.float64]:
