@@ -13,6 +13,7 @@ from pydesc.sim.collision import check_pose, scene_collision
 from pydesc.sim.grasps import GraspConfig, grasp_oracle, reach_grasp, surface_samples
 from pydesc.sim.hand import BODY_LENGTH_M, closing_region, hand_boxes, inner_aperture_m
 from pydesc.sim.places import (
+    TWO_STEP_PLACE_HEIGHTS_M,
     PlaceConfig,
     free_table_spot,
     place_oracle,
@@ -21,7 +22,6 @@ from pydesc.sim.places import (
     remove_table_collisions,
     start_spot,
     temporary_place_set,
-    TWO_STEP_PLACE_HEIGHTS_M,
     two_step_place_set,
     two_step_place_slot,
 )
