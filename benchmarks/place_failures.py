@@ -59,16 +59,15 @@ def grasp_kind(T_world_hand: np.ndarray, T_world_object: np.ndarray) -> str:
 
 
 def grasp_height(
-    T_world_hand: np.ndarray, T_world_object: np.ndarray, vertices: np.ndarray, hand: Any = None
+    T_world_hand: np.ndarray, T_world_object: np.ndarray, vertices: np.ndarray
 ) -> tuple[float, float]:
     """How far the hand's closing-region centre sits above the object's base along the object's
     up axis, and the object's height (metres). The standard descriptor reaches 10 cm either way
     along the hand axis: a side grasp more than 10 cm above the base does not see the base, which
     is what sets the place height."""
-    from pydesc.geometry import HandGeometry
+    from pydesc.sim.hand import PAPER_HAND
 
-    hand = HandGeometry() if hand is None else hand
-    centre_world = T_world_hand[:3, 3] + 0.5 * hand.depth * T_world_hand[:3, 0]
+    centre_world = T_world_hand[:3, 3] + 0.5 * PAPER_HAND.depth * T_world_hand[:3, 0]
     centre = np.linalg.solve(T_world_object, np.append(centre_world, 1.0))[:3]
     z = vertices[:, 2]
     return float(centre[2] - z.min()), float(z.max() - z.min())
@@ -97,10 +96,9 @@ class FailureRecorder:
         self.failures: list[dict[str, Any]] = []
         self.places = Counter[str]()
         """Chosen place of every episode that placed, won or lost."""
-        self.grasp_heights: list[tuple[float, float, bool, bool]] = []
+        self.grasp_heights: list[tuple[float, bool, bool]] = []
         """Per placing episode: the grasp's closing-region centre above the object's base along
-        its up axis (m), the object's height (m), whether the cloud saw the base, and whether the
-        place won."""
+        its up axis (m), whether the cloud saw the base, and whether the place won."""
         self._episode = -1
         self._grasp: int | None = None
 
@@ -127,8 +125,9 @@ class FailureRecorder:
         seen = base_seen(
             np.asarray(data.sensed.cloud.points), data.scene.poses[held], data.scene.models[held].vertices
         )
-        self.grasp_heights.append((above_base, height, seen, bool(rewards[place_id] == 1.0)))
-        if rewards[place_id] == 1.0:
+        won = bool(rewards[place_id] == 1.0)
+        self.grasp_heights.append((above_base, seen, won))
+        if won:
             return action
         out = data.place_oracle.outcome(
             held, grasp.T_hand_object, data.place_poses[action], env.config.place_mode
@@ -200,25 +199,21 @@ def anatomy(
     from pydesc.evaluation.harness import evaluate
 
     env = cell_environment(run_dir, test_env, camera_target_z)
-    env_id = "two-step-" + env.config.scenario
     policy = FailureRecorder(averaged_policy(run_dir, average), env)
     start = time.perf_counter()
     result = evaluate(policy, env, episodes=episodes, seed=seed, progress=progress)
     won = [r for r in result.records if r.success and r.gap_m is not None and r.tilt_deg is not None]
     gaps_mm = np.array([1000.0 * r.gap_m for r in won])
     tilts = np.array([r.tilt_deg for r in won])
-    heights = np.array([(a, h) for a, h, _, _ in policy.grasp_heights]).reshape(-1, 2)
-    seen = np.array([b for _, _, b, _ in policy.grasp_heights], bool)
-    placed_won = np.array([w for _, _, _, w in policy.grasp_heights], bool)
-    by_face: dict[str, list[int]] = {}
-    for r in result.records:
-        counts = by_face.setdefault(str(r.resting_face), [0, 0])
-        counts[0] += int(r.success)
-        counts[1] += 1
-    blind = heights[:, 0] > 0.10  # the base lies beyond the standard descriptor's 10 cm
+    above_base = np.array([a for a, _, _ in policy.grasp_heights], float)
+    seen = np.array([b for _, b, _ in policy.grasp_heights], bool)
+    placed_won = np.array([w for _, _, w in policy.grasp_heights], bool)
+    faces = Counter(str(r.resting_face) for r in result.records)
+    faces_won = Counter(str(r.resting_face) for r in result.records if r.success)
+    blind = above_base > 0.10  # the base lies beyond the standard descriptor's 10 cm
     return {
         "run": str(run_dir),
-        "env": env_id,
+        "env": result.env_id,
         "camera_target_z": camera_target_z,
         "policy": policy.name,
         "successes": result.successes,
@@ -228,31 +223,28 @@ def anatomy(
         "failed_places": policy.failures,
         # How close the won places came to the checks' limits (gap 0–30 mm, tilt 20°).
         "won_margins": {
-            "gap_mm_quartiles": [round(float(q), 1) for q in np.percentile(gaps_mm, [25, 50, 75])]
-            if won
-            else None,
+            "gap_mm_quartiles": _quartiles(gaps_mm),
             "gap_below_5_mm": int((gaps_mm < 5.0).sum()),
             "gap_above_25_mm": int((gaps_mm > 25.0).sum()),
             "tilt_above_15_deg": int((tilts > 15.0).sum()),
         },
         # Where along the object the chosen grasps sat, won against lost places.
         "grasp_above_base_cm": {
-            "won_quartiles": _quartiles_cm(heights[placed_won, 0]),
-            "lost_quartiles": _quartiles_cm(heights[~placed_won, 0]),
+            "won_quartiles": _quartiles(100.0 * above_base[placed_won]),
+            "lost_quartiles": _quartiles(100.0 * above_base[~placed_won]),
             "base_beyond_10_cm": int(blind.sum()),
             "base_beyond_10_cm_won": int((blind & placed_won).sum()),
         },
         "base_not_seen": int((~seen).sum()),
         "base_not_seen_won": int((~seen & placed_won).sum()),
-        "won_by_resting_face": {face: f"{w}/{n}" for face, (w, n) in sorted(by_face.items())},
+        "won_by_resting_face": {face: f"{faces_won[face]}/{n}" for face, n in sorted(faces.items())},
         "seconds": round(time.perf_counter() - start, 1),
     }
 
 
-def _quartiles_cm(values_m: np.ndarray) -> list[float] | None:
-    return (
-        [round(100.0 * float(q), 1) for q in np.percentile(values_m, [25, 50, 75])] if len(values_m) else None
-    )
+def _quartiles(values: np.ndarray) -> list[float] | None:
+    """Quartiles rounded to 0.1, or None for no values."""
+    return [round(float(q), 1) for q in np.percentile(values, [25, 50, 75])] if len(values) else None
 
 
 def print_report(report: dict) -> None:
