@@ -166,8 +166,8 @@ class FailureRecorder:
 def cell_environment(run_dir: Path, test_env: str | None = None, camera_target_z: float | None = None) -> Any:
     """The run's two-step test environment (Table 1's cell settings, one episode per scene), in
     ``test_env`` instead of the run's own scenario if given, with its cameras aimed at
-    ``camera_target_z`` metres above the table centre if given (the paper aims them at the table
-    top, 0)."""
+    ``camera_target_z`` metres above the table centre if given (default: the run's training
+    height; the paper aims them at the table top, 0)."""
     from pydesc.envs import make
 
     env_id, overrides = env_overrides(run_dir)
@@ -175,12 +175,8 @@ def cell_environment(run_dir: Path, test_env: str | None = None, camera_target_z
         env_id = test_env
     if not env_id.startswith("two-step"):
         raise SystemExit(f"{run_dir}: a {env_id} run; this script reads two-step runs")
-    if camera_target_z is not None:
-        from pydesc.geometry import SensorConfig
-        from pydesc.sim.sensing import SensingConfig
-
-        # The same scenes seen by cameras aimed higher (evaluation only: the network is unchanged).
-        overrides["sensing"] = SensingConfig(sensor=SensorConfig(target=(0.0, 0.0, camera_target_z)))
+    if camera_target_z is not None:  # the same scenes seen by cameras aimed elsewhere than in training
+        overrides["camera_target_z"] = camera_target_z
     # One episode per scene, as the harness makes it from an id (Table 1's cells).
     return make(env_id, **{"episodes_per_scene": 1, **overrides})
 
@@ -214,7 +210,7 @@ def anatomy(
     return {
         "run": str(run_dir),
         "env": result.env_id,
-        "camera_target_z": camera_target_z,
+        "camera_target_z": env.config.sensing.sensor.target[2],  # the height these scenes were seen from
         "policy": policy.name,
         "successes": result.successes,
         "episodes": result.episodes,
@@ -250,7 +246,7 @@ def _quartiles(values: np.ndarray) -> list[float] | None:
 def print_report(report: dict) -> None:
     print(
         f"{report['run']} on {report['env']}"
-        + ("" if report["camera_target_z"] is None else f" (cameras aimed {report['camera_target_z']} m up)")
+        + ("" if not report["camera_target_z"] else f" (cameras aimed {report['camera_target_z']} m up)")
         + f", {report['policy']}: {report['successes']}/{report['episodes']}"
     )
     print(f"failure categories: {report['failures_by_category']}")
@@ -309,7 +305,8 @@ def main(argv: list[str] | None = None) -> dict:
         "--camera-target-z",
         type=float,
         default=None,
-        help="aim the two cameras at this height above the table centre (m; paper: 0) in the test scenes",
+        help="aim the two cameras at this height above the table centre (m; paper: 0) in the test scenes "
+        "(default: the run's training height)",
     )
     parser.add_argument("--json", type=Path, default=None, help="also write the report to this JSON file")
     parser.add_argument("--no-progress", action="store_true")

@@ -105,6 +105,14 @@ def _env_options(p: argparse.ArgumentParser, env_default: str | None) -> None:
     p.add_argument("--objects", default=None, metavar="FOLDER", help="imported meshes instead")
     p.add_argument("--grasp-mode", default=None, choices=["assume", "antipodal", "physics"])
     p.add_argument("--place-mode", default=None, choices=["static", "physics"])
+    p.add_argument(
+        "--camera-target-z",
+        type=float,
+        default=None,
+        metavar="M",
+        help="aim both cameras this high above the table centre, metres (paper: 0; eval: the height the "
+        "weights were trained with)",
+    )
     p.add_argument("--episodes", type=int, default=300, help="greedy episodes (default 300)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=None, help="write the result JSON here (and a .md beside it)")
@@ -132,6 +140,8 @@ def _env_overrides(args: argparse.Namespace, category: str) -> dict[str, Any]:
         out["grasp_mode"] = args.grasp_mode
     if args.place_mode:
         out["place_mode"] = args.place_mode
+    if args.camera_target_z is not None:
+        out["camera_target_z"] = args.camera_target_z
     return out
 
 
@@ -175,6 +185,10 @@ def cmd_eval(args: argparse.Namespace) -> int:
     check_compatible(meta, descriptor)
     category = args.category or meta.category or "bottle"
     overrides = {**_env_overrides(args, category), "descriptor": descriptor}
+    # A network trained with its cameras aimed higher is tested the way it saw its scenes.
+    trained_target_z = meta.provenance.get("config", {}).get("env", {}).get("camera_target_z")
+    if args.camera_target_z is None and trained_target_z is not None:
+        overrides["camera_target_z"] = trained_target_z
     assert isinstance(net, TwoStepQNet | MultiStepQNet)
     policy = QPolicy(net, name=f"q-network ({Path(_weights_path(args)).name})")
     result = evaluate(

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from pydesc.cli import main
+from pydesc.learn.weights import load_weights, save_weights
 from pydesc.objects import bottle_mesh
 
 
@@ -41,6 +43,21 @@ def test_train_eval_baseline_plot_and_plan_on_a_tiny_budget(tmp_path, capsys):
     assert main(["eval", "--run", str(run), "--episodes", "3", "--out", str(out), "--no-progress"]) == 0
     result = json.loads(out.read_text())
     assert len(result["records"]) == 3 and result["complete"] and out.with_suffix(".md").exists()
+    # --camera-target-z reaches the test environment; without it, the height the weights were
+    # trained with (the paper's 0 for this run: no override recorded).
+    assert "camera_target_z" not in result["env_overrides"]
+    aimed = tmp_path / "aimed.json"
+    eval_one = ["eval", "--episodes", "1", "--out", str(aimed), "--no-progress"]
+    assert main([*eval_one, "--run", str(run), "--camera-target-z", "0.05"]) == 0
+    assert json.loads(aimed.read_text())["env_overrides"]["camera_target_z"] == 0.05
+    net, meta = load_weights(run / "weights.pt")
+    config = meta.provenance["config"]
+    trained_aimed = {**config, "env": {**config["env"], "camera_target_z": 0.08}}
+    save_weights(
+        tmp_path / "aimed.pt", net, replace(meta, provenance={**meta.provenance, "config": trained_aimed})
+    )
+    assert main([*eval_one, "--weights", str(tmp_path / "aimed.pt")]) == 0
+    assert json.loads(aimed.read_text())["env_overrides"]["camera_target_z"] == 0.08
     # Weights trained on 12-channel descriptors cannot score 15-channel ones.
     assert main(["eval", "--run", str(run), "--unknown-space", "--episodes", "1", "--no-progress"]) == 2
     assert "15 channels, the network reads 12" in capsys.readouterr().err

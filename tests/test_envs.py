@@ -11,6 +11,7 @@ from pydesc.envs import (
     PHASE_GRASP,
     PHASE_PLACE,
     PLACE_SET_SIZE,
+    MultiStepConfig,
     TwoStepConfig,
     TwoStepEnv,
     make,
@@ -291,6 +292,8 @@ def test_bad_actions_and_call_order_give_clear_errors():
         ({"pool": ()}, "pool"),
         ({"pool": ("a",)}, "pool"),
         ({"split": "val"}, "split"),
+        ({"camera_target_z": float("nan")}, "camera_target_z"),
+        ({"camera_target_z": 2.0}, "camera_target_z"),
     ],
 )
 def test_bad_config_values_are_rejected(overrides, message):
@@ -345,3 +348,15 @@ def test_a_non_finite_in_hand_pose_from_the_simulator_is_flagged_and_discarded(e
     assert not info["grasp_success"] and obs["phase"] == PHASE_DONE
     with pytest.raises(RuntimeError, match="episode has ended"):
         env.step(0)
+
+
+def test_camera_target_z_aims_both_environments_cameras():
+    # The one knob a training run's JSON config can turn (``env.camera_target_z``): it replaces
+    # the height of the sensing config's target and nothing else.
+    assert TwoStepConfig().sensing.sensor.target == (0.0, 0.0, 0.0)  # paper: the table centre
+    for env_id in ("two-step-clutter", "multi-step-isolation"):
+        config = make(env_id, camera_target_z=0.08).config
+        assert config.sensing.sensor.target == (0.0, 0.0, 0.08)
+        assert config.sensing.sensor.distance_m == 0.5 and config.sensing.sensor.elevation_deg == 45.0
+    with pytest.raises(ValueError, match="camera_target_z"):
+        MultiStepConfig(camera_target_z=-1.0)

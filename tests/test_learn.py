@@ -29,7 +29,7 @@ from pydesc.learn.networks import (
 from pydesc.learn.replay import ReplayMemory
 from pydesc.learn.rollouts import LocalRollouts
 from pydesc.learn.sarsa import CheckpointError, RunError, Trainer, build_network, unit_seed
-from tests.one_scene import one_scene_config
+from tests.one_scene import ONE_SCENE, one_scene_config
 
 # The smallest budget that still exercises every stage: 2 rounds of 2 scenes × 3 episodes.
 MICRO = dict(
@@ -214,6 +214,9 @@ def test_config_rejects_unknown_keys_and_impossible_values(tmp_path):
     for key in ("max_actions", "temporary_upright", "static_box_walls"):
         with pytest.raises(ConfigError, match=f"env.{key}.*multi-step"):
             TrainConfig(env={key: 3})  # a two-step run
+    for bad in (float("nan"), 0.9, "high"):  # stopped before a worker would build the env
+        with pytest.raises(ConfigError, match="invalid config `env.camera_target_z`"):
+            TrainConfig(env={"camera_target_z": bad})
     with pytest.raises(ConfigError, match="eps_min"):
         TrainConfig(eps_min=0.9, eps_start=0.5)
     with pytest.raises(ConfigError, match="`device`"):
@@ -433,3 +436,15 @@ def test_multi_step_training_runs_and_its_labels_bootstrap_through_both_branches
     live = ~m.done[: len(m)]
     assert live.any() and np.all(np.isfinite(labels))
     assert np.allclose(labels[~live], m.reward[: len(m)][~live])
+
+
+def test_a_run_s_camera_target_reaches_the_environments_its_episodes_run_in(tmp_path):
+    from pydesc.envs import make
+    from pydesc.learn.episodes import env_kwargs
+
+    aimed = one_scene_config(env={**ONE_SCENE["env"], "camera_target_z": 0.08})
+    trainer = Trainer(aimed, tmp_path / "run", progress=False)
+    # Rollout workers, probes and labels all build their environment from this JSON.
+    env = make(aimed.env_id, **env_kwargs(trainer.env_json))
+    assert env.config.sensing.sensor.target == (0.0, 0.0, 0.08)
+    assert TrainConfig.load(tmp_path / "run" / "config.json").env["camera_target_z"] == 0.08

@@ -87,7 +87,7 @@ def test_a_tiny_run_s_lost_places_are_each_reported(tmp_path, capsys):
         [str(run), "--average", "0", "--episodes", "3", "--no-progress", "--json", str(written)]
     )
     assert json.loads(written.read_text()) == report
-    assert report["episodes"] == 3 and report["camera_target_z"] is None
+    assert report["episodes"] == 3 and report["camera_target_z"] == 0.0
     lost = report["failed_places"]
     grasp_failures = report["failures_by_category"].get("grasp failed", 0)
     # Every episode that placed and lost is in the table, once.

@@ -11,8 +11,8 @@ from pydesc.geometry import GeometryError, SensorConfig
 from pydesc.objects.generator import generate_bottle, generate_mug
 from pydesc.reference import _moller_trumbore
 from pydesc.sim.registration import register_points
-from pydesc.sim.scenes import make_clutter_scene, make_isolation_scene
-from pydesc.sim.sensing import SensingConfig, sense_scene
+from pydesc.sim.scenes import SceneConfig, make_clutter_scene, make_isolation_scene
+from pydesc.sim.sensing import SensingConfig, aim_cameras, sense_scene
 
 
 @pytest.fixture(scope="module")
@@ -199,3 +199,30 @@ def test_implausible_registration_is_discarded(clutter):
     )
     (report,) = sense_scene(clutter, lenient, seed=7).registration
     assert report.accepted and report.point_error_after_m < 0.0015
+
+
+def test_cameras_aimed_up_see_the_top_of_a_tall_bottle_the_paper_s_view_misses():
+    # The paper's 32° views, aimed at the table centre from 0.5 m, end ~2 cm below the top of a
+    # 19.5 cm bottle: for an upside-down one that is its base (BENCHMARKS.md "Why
+    # `bottle-isolation` stops at 0.98"). Aimed 8 cm up, they see it whole.
+    tall = generate_bottle(2).scaled_to_height(0.195)
+    scene = make_isolation_scene(tall, seed=1, config=SceneConfig(rescale=False), face="upside_down")
+    top = float(scene.world_vertices(0)[:, 2].max())
+    assert top == pytest.approx(0.195, abs=2e-3)
+    paper = sense_scene(scene, SensingConfig()).cloud.points[:, 2].max()
+    aimed = sense_scene(scene, aim_cameras(SensingConfig(), 0.08)).cloud.points[:, 2].max()
+    assert paper < top - 0.015
+    assert aimed > top - 0.003
+
+
+def test_aiming_the_cameras_moves_only_the_target_height():
+    base = SensingConfig(sensor=SensorConfig(target=(0.01, -0.02, 0.0), distance_m=0.6))
+    aimed = aim_cameras(base, 0.08)
+    assert aimed.sensor.target == (0.01, -0.02, 0.08)
+    assert aimed.sensor.distance_m == 0.6 and aimed.cloud == base.cloud
+    assert aim_cameras(base, None) is base
+    for bad in (float("nan"), float("inf"), 0.51, -0.6, "0.1", True):
+        with pytest.raises(ValueError, match="camera_target_z"):
+            aim_cameras(base, bad)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="`env.camera_target_z`"):
+        aim_cameras(base, float("nan"), "env.camera_target_z")

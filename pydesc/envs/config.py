@@ -14,7 +14,7 @@ from pydesc.objects.pools import SPLITS
 from pydesc.sim.grasps import GRASP_MODES, GraspConfig, check_mode
 from pydesc.sim.places import PLACE_MODES, PlaceConfig
 from pydesc.sim.scenes import SceneConfig
-from pydesc.sim.sensing import SensingConfig
+from pydesc.sim.sensing import SensingConfig, aim_cameras
 
 __all__ = ["PAPER_N_SAMPLES", "SCENARIOS", "TwoStepConfig"]
 
@@ -57,6 +57,11 @@ class TwoStepConfig:
     """Scene layout and settling."""
     sensing: SensingConfig = field(default_factory=SensingConfig)
     """Two-view sensing (paper: 2 views, no noise)."""
+    camera_target_z: float | None = None
+    """Ours: aim both cameras this many metres above the table instead of :attr:`sensing`'s target
+    height (``None`` = :attr:`sensing` as given; paper: the table centre, 0). Replaces the z of
+    ``sensing.sensor.target`` (:func:`pydesc.sim.sensing.aim_cameras`); a JSON number, so a
+    training run can set it (``--set env.camera_target_z=0.08``)."""
     candidates: CandidateConfig = field(default_factory=CandidateConfig)
     """The GPD-style sampler; its ``n_samples`` is replaced by :attr:`samples`."""
     descriptor: DescriptorConfig = field(default_factory=DescriptorConfig)
@@ -89,6 +94,7 @@ class TwoStepConfig:
             )
         if self.max_scene_draws < 1:
             raise ValueError("invalid argument `max_scene_draws`: expected at least 1")
+        object.__setattr__(self, "sensing", aim_cameras(self.sensing, self.camera_target_z))
         if self.pool is not None:
             pool = tuple(self.pool)
             if not pool:

@@ -88,7 +88,7 @@ from pydesc.sim.places import (
     temporary_place_set,
 )
 from pydesc.sim.scenes import RESTING_FACES, SceneConfig, SettledScene, make_isolation_scene
-from pydesc.sim.sensing import SensedScene, SensingConfig, sense_scene
+from pydesc.sim.sensing import SensedScene, SensingConfig, aim_cameras, sense_scene
 
 __all__ = [
     "ACTION_DIM",
@@ -146,6 +146,11 @@ class MultiStepConfig:
     """Unusable initial scenes skipped in a row before ``reset`` gives up (ours)."""
     scene: SceneConfig = field(default_factory=SceneConfig)
     sensing: SensingConfig = field(default_factory=SensingConfig)
+    camera_target_z: float | None = None
+    """Ours: aim both cameras this many metres above the table instead of :attr:`sensing`'s target
+    height (``None`` = :attr:`sensing` as given; paper: the table centre, 0). Replaces the z of
+    ``sensing.sensor.target`` (:func:`pydesc.sim.sensing.aim_cameras`); a JSON number, so a
+    training run can set it (``--set env.camera_target_z=0.08``)."""
     candidates: CandidateConfig = field(default_factory=CandidateConfig)
     descriptor: DescriptorConfig = field(default_factory=DescriptorConfig)
     grasp: GraspConfig = field(default_factory=GraspConfig)
@@ -182,6 +187,7 @@ class MultiStepConfig:
             raise ValueError(
                 f"invalid argument `descriptor_dtype`: want uint8 or float32, got {self.descriptor_dtype!r}"
             )
+        object.__setattr__(self, "sensing", aim_cameras(self.sensing, self.camera_target_z))
         if self.pool is not None:
             pool = tuple(self.pool)
             if not pool:

@@ -47,7 +47,8 @@ MULTI_STEP_ENV_KEYS = frozenset({"max_actions", *MULTI_STEP_CHECKS})
 
 # Environment config fields a run may set (all JSON values); others keep the env's defaults.
 ENV_OVERRIDE_KEYS = frozenset(
-    {"category", "split", "grasp_mode", "place_mode", "n_samples", "shaped_reward"} | MULTI_STEP_ENV_KEYS
+    {"category", "split", "grasp_mode", "place_mode", "n_samples", "shaped_reward", "camera_target_z"}
+    | MULTI_STEP_ENV_KEYS
 )
 
 
@@ -185,6 +186,12 @@ class TrainConfig:
         for key in sorted(MULTI_STEP_ENV_KEYS & set(self.env)):
             if not self.multi_step:
                 raise ConfigError(f"invalid config `env.{key}`: only the multi-step environment has it")
+        from pydesc.sim.sensing import SensingConfig, aim_cameras
+
+        try:  # checked here so a bad value stops the run before its first round, not in a worker
+            aim_cameras(SensingConfig(), self.env.get("camera_target_z"), "env.camera_target_z")
+        except ValueError as err:
+            raise ConfigError(str(err).replace("argument", "config", 1)) from None
         if self.place_labels not in PLACE_LABELS:
             raise ConfigError(
                 f"invalid config `place_labels`: {self.place_labels!r}; want one of {PLACE_LABELS}"

@@ -35,7 +35,18 @@ from pydesc.sim.physics import PhysicsConfig
 from pydesc.sim.registration import RegistrationConfig, register_points
 from pydesc.sim.scenes import SettledScene
 
-__all__ = ["RegistrationReport", "SensedScene", "SensingConfig", "sense_scene"]
+__all__ = [
+    "MAX_CAMERA_TARGET_Z_M",
+    "RegistrationReport",
+    "SensedScene",
+    "SensingConfig",
+    "aim_cameras",
+    "sense_scene",
+]
+
+MAX_CAMERA_TARGET_Z_M = 0.5
+"""Largest ``camera_target_z`` accepted (metres above or below the table): the cameras stand
+0.5 m from their target, so a target farther away than that from the table makes no view of it."""
 
 
 @dataclass(frozen=True)
@@ -64,6 +75,30 @@ class SensingConfig:
     @property
     def has_pose_noise(self) -> bool:
         return self.camera_translation_noise_m > 0 or self.camera_rotation_noise_deg > 0
+
+
+def aim_cameras(
+    sensing: SensingConfig, target_z: float | None, name: str = "camera_target_z"
+) -> SensingConfig:
+    """``sensing`` with both cameras aimed ``target_z`` metres above the table (the target's x, y
+    kept; ``None`` = unchanged). The paper aims them at the table centre (z = 0): its 32° field of
+    view then misses the top ~2 cm of an object taller than ~17.5 cm, the base of an upside-down
+    tall bottle (BENCHMARKS.md "Why `bottle-isolation` stops at 0.98"). ``name`` is the argument
+    named in the error for a value that is not a finite number within ±0.5 m."""
+    if target_z is None:
+        return sensing
+    if (
+        isinstance(target_z, bool)
+        or not isinstance(target_z, int | float | np.integer | np.floating)
+        or not np.isfinite(target_z)
+        or abs(float(target_z)) > MAX_CAMERA_TARGET_Z_M
+    ):
+        raise ValueError(
+            f"invalid argument `{name}`: expected metres in [-{MAX_CAMERA_TARGET_Z_M}, "
+            f"{MAX_CAMERA_TARGET_Z_M}] (paper: 0, the table centre), got {target_z!r}"
+        )
+    x, y, _ = sensing.sensor.target
+    return replace(sensing, sensor=replace(sensing.sensor, target=(x, y, float(target_z))))
 
 
 @dataclass(frozen=True)
