@@ -165,7 +165,8 @@ def add_reproduce(sub) -> None:
     p.add_argument(
         "--keep-curves",
         action="store_true",
-        help="curves: keep the existing figure's curves of runs not named now (same preset)",
+        help="curves: keep the existing figure's curves of runs not named now, and of named runs' seeds "
+        "whose run folders are gone (same preset)",
     )
     p.add_argument("--jobs", type=int, default=1, help="table1: evaluation processes (default 1)")
     p.add_argument("--no-progress", action="store_true")

@@ -221,6 +221,25 @@ def test_regrasp_curves_and_extensions_write_their_files(tmp_path):
             **(common | {"preset_name": "laptop"}),
         )
     assert path.read_text() == before  # refused before training or writing anything
+    # keep_curves also carries over a seed of a named run whose folder is gone (machine replaced):
+    # seed 1 comes from the file, seed 0 from its folder, and nothing is trained again.
+    both = dict(runs=["bottle-isolation"], seeds=[0, 1], out_dir=tmp_path / "curves", keep_curves=True)
+    with_both = reproduce_curves(**both, **common)["curves"]["bottle-isolation"]
+    seed1 = tmp_path / "runs" / "bottle-isolation-s1"
+    seed1.rename(tmp_path / "gone")
+    carried = reproduce_curves(**both, **common)
+    assert carried["curves"]["bottle-isolation"] == with_both
+    assert carried["carried_seeds"] == {"bottle-isolation": [1]} and not seed1.exists()
+    assert "Carried over from an earlier call: mug-clutter, bottle-isolation seed 1." in (
+        (tmp_path / "curves" / "learning_curves.md").read_text()
+    )
+    # A carried seed whose exploration schedule differs from the trained one's is refused.
+    earlier = json.loads(path.read_text())
+    earlier["curves"]["bottle-isolation"]["epsilon"] = [0.0, 0.0]
+    path.write_text(json.dumps(earlier))
+    with pytest.raises(ValueError, match="bottle-isolation seed 1: its exploration schedule differs"):
+        reproduce_curves(**both, **common)
+    (tmp_path / "gone").rename(seed1)
     fresh = reproduce_curves(runs=["bottle-isolation"], seeds=[0], out_dir=tmp_path / "curves", **common)
     assert list(fresh["curves"]) == ["bottle-isolation"] and fresh["carried_over"] == []
     ext = reproduce_extensions(

@@ -6,7 +6,10 @@ round are averaged over the seeds. Written to ``<out_dir>/``: ``learning_curves.
 of panels per object category, like the paper's bottle and mug plots), ``learning_curves.md``
 (one line per run), ``learning_curves.json`` (per seed and round) and ``learning_curves.csv``
 (mean and std per round). ``keep_curves=True`` keeps the curves of runs not named now from the
-existing ``learning_curves.json``, so runs trained at different times end up in one figure.
+existing ``learning_curves.json``, and of the seeds of a named run whose run folder is gone (a
+machine replaced since, say; a seed whose folder is there is read, or resumed, from it): runs and
+seeds trained at different times, on different machines, end up in one figure, and the markdown
+names what was carried over.
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from pydesc.learn.runs import read_metrics
 from pydesc.machine import machines_of
 from pydesc.reproduce.cells import read_earlier, write_csv, write_json
 from pydesc.reproduce.paper import TABLE1_ROWS
-from pydesc.reproduce.training import ensure_trained
+from pydesc.reproduce.training import ensure_trained, run_config, run_folder
 
 __all__ = ["curves_markdown", "plot_curves", "reproduce_curves"]
 
@@ -49,23 +52,31 @@ def reproduce_curves(
     )
     t0 = time.perf_counter()
     curves: dict[str, Any] = {}
+    carried_seeds: dict[str, list[int]] = {}
     for name in runs:
-        per_seed = {}
-        seconds = []
-        trained_on = []
+        records = []
         for seed in seeds:
-            run = ensure_trained(name, preset_name, runs_dir, seed=seed, progress=progress)
-            per_seed[seed] = read_metrics(run.run_dir)
-            seconds.append(run.train_seconds)
-            trained_on.append(machines_of(per_seed[seed]))
-        n_rounds = min(len(m) for m in per_seed.values())
+            record = _earlier_seed(earlier.get("curves", {}).get(name), seed)
+            if record is None or _run_started(name, preset_name, runs_dir, seed):
+                record = _trained_seed(name, preset_name, runs_dir, seed, progress)
+            else:
+                carried_seeds.setdefault(name, []).append(seed)
+            records.append(record)
+        n_rounds = min(len(r["probe_success"]) for r in records)
+        epsilon = records[0]["epsilon"][:n_rounds]
+        for seed, r in zip(seeds, records):
+            if r["epsilon"][:n_rounds] != epsilon:
+                raise ValueError(
+                    f"{name} seed {seed}: its exploration schedule differs from seed {seeds[0]}'s "
+                    "(trained with another config?); the seeds cannot be averaged"
+                )
         curves[name] = {
             "seeds": list(seeds),
-            "train_seconds": seconds,
-            "trained_on": trained_on,
-            "epsilon": [per_seed[seeds[0]][r]["epsilon"] for r in range(n_rounds)],
-            "probe_success": [[m[r]["probe_success"] for r in range(n_rounds)] for m in per_seed.values()],
-            "train_success": [[m[r]["train_success"] for r in range(n_rounds)] for m in per_seed.values()],
+            "train_seconds": [r["train_seconds"] for r in records],
+            "trained_on": [r["trained_on"] for r in records],
+            "epsilon": epsilon,
+            "probe_success": [r["probe_success"][:n_rounds] for r in records],
+            "train_success": [r["train_success"][:n_rounds] for r in records],
         }
     kept = {k: v for k, v in earlier.get("curves", {}).items() if k not in curves}
     document = {
@@ -73,12 +84,51 @@ def reproduce_curves(
         "wall_clock_seconds": time.perf_counter() - t0,
         "curves": dict(sorted((kept | curves).items(), key=lambda item: _run_order(item[0]))),
         "carried_over": sorted(kept),
+        "carried_seeds": carried_seeds,
     }
     write_json(out / "learning_curves.json", document)
     write_csv(out / "learning_curves.csv", _round_rows(document))
     write_text_atomic(out / "learning_curves.md", curves_markdown(document) + "\n")
     plot_curves(document, out / "learning_curves.png")
     return document
+
+
+def _trained_seed(
+    name: str, preset_name: str, runs_dir: str | Path, seed: int, progress: bool
+) -> dict[str, Any]:
+    """One seed's curve from its run folder, trained (or resumed) first if it is not finished."""
+    run = ensure_trained(name, preset_name, runs_dir, seed=seed, progress=progress)
+    metrics = read_metrics(run.run_dir)
+    return {
+        "train_seconds": run.train_seconds,
+        "trained_on": machines_of(metrics),
+        "epsilon": [m["epsilon"] for m in metrics],
+        "probe_success": [m["probe_success"] for m in metrics],
+        "train_success": [m["train_success"] for m in metrics],
+    }
+
+
+def _earlier_seed(earlier_curve: dict[str, Any] | None, seed: int) -> dict[str, Any] | None:
+    """Seed ``seed``'s curve in an earlier call's record of a run, or None if it has none. Files
+    written before machines were recorded per seed give it ``trained_on`` = [] (unknown)."""
+    if earlier_curve is None or seed not in earlier_curve["seeds"]:
+        return None
+    i = earlier_curve["seeds"].index(seed)
+    trained_on = earlier_curve.get("trained_on")
+    return {
+        "train_seconds": earlier_curve["train_seconds"][i],
+        "trained_on": trained_on[i] if trained_on else [],
+        "epsilon": earlier_curve["epsilon"],
+        "probe_success": earlier_curve["probe_success"][i],
+        "train_success": earlier_curve["train_success"][i],
+    }
+
+
+def _run_started(name: str, preset_name: str, runs_dir: str | Path, seed: int) -> bool:
+    """True if the runs folder holds this seed's run, finished or not: then it is read (or
+    resumed), never shadowed by an earlier call's record of it."""
+    config = run_config(name, preset_name, seed)
+    return (run_folder(name, preset_name, runs_dir, seed, config) / "config.json").is_file()
 
 
 def _round_rows(document: dict[str, Any]) -> list[dict[str, Any]]:
@@ -122,8 +172,12 @@ def curves_markdown(document: dict[str, Any]) -> str:
             f"{np.mean(c['train_seconds']) / 60:.1f} | {mean[best]:.2f} ± {std[best]:.2f} (round {best}) | "
             f"{mean[-1]:.2f} ± {std[-1]:.2f} | {train.mean(0)[-1]:.2f} |"
         )
-    if document.get("carried_over"):
-        lines += ["", "Carried over from an earlier call: " + ", ".join(document["carried_over"]) + "."]
+    carried = list(document.get("carried_over", [])) + [
+        f"{name} seed{'s' if len(seeds) > 1 else ''} {', '.join(map(str, seeds))}"
+        for name, seeds in document.get("carried_seeds", {}).items()
+    ]
+    if carried:
+        lines += ["", "Carried over from an earlier call: " + ", ".join(carried) + "."]
     return "\n".join(lines)
 
 
