@@ -26,7 +26,7 @@ from pydesc.learn.runs import read_metrics
 from pydesc.machine import machines_of
 from pydesc.reproduce.cells import read_earlier, write_csv, write_json
 from pydesc.reproduce.paper import TABLE1_ROWS
-from pydesc.reproduce.training import ensure_trained, run_config, run_folder
+from pydesc.reproduce.training import ensure_trained, run_started
 
 __all__ = ["curves_markdown", "plot_curves", "reproduce_curves"]
 
@@ -54,10 +54,12 @@ def reproduce_curves(
     curves: dict[str, Any] = {}
     carried_seeds: dict[str, list[int]] = {}
     for name in runs:
+        earlier_curve = earlier.get("curves", {}).get(name)
         records = []
         for seed in seeds:
-            record = _earlier_seed(earlier.get("curves", {}).get(name), seed)
-            if record is None or _run_started(name, preset_name, runs_dir, seed):
+            record = _earlier_seed(earlier_curve, seed)
+            # A seed whose folder is there is read (or resumed) from it, never shadowed by the file.
+            if record is None or run_started(name, preset_name, runs_dir, seed=seed):
                 record = _trained_seed(name, preset_name, runs_dir, seed, progress)
             else:
                 carried_seeds.setdefault(name, []).append(seed)
@@ -122,13 +124,6 @@ def _earlier_seed(earlier_curve: dict[str, Any] | None, seed: int) -> dict[str, 
         "probe_success": earlier_curve["probe_success"][i],
         "train_success": earlier_curve["train_success"][i],
     }
-
-
-def _run_started(name: str, preset_name: str, runs_dir: str | Path, seed: int) -> bool:
-    """True if the runs folder holds this seed's run, finished or not: then it is read (or
-    resumed), never shadowed by an earlier call's record of it."""
-    config = run_config(name, preset_name, seed)
-    return (run_folder(name, preset_name, runs_dir, seed, config) / "config.json").is_file()
 
 
 def _round_rows(document: dict[str, Any]) -> list[dict[str, Any]]:

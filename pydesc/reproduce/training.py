@@ -33,6 +33,7 @@ __all__ = [
     "config_suffix",
     "run_config",
     "run_folder",
+    "run_started",
     "run_machines",
     "run_spec",
     "seeded_results",
@@ -187,6 +188,13 @@ def find_trained(
     if _check_folder(run_dir, config) and weights.is_file():
         return TrainedRun(name, run_dir, weights, config, run_wall_clock(run_dir), True)
     return None
+
+
+def run_started(name: str, preset_name: str, runs_dir: str | Path, *, seed: int = 0, **changes: Any) -> bool:
+    """True if ``runs_dir`` holds standard run ``name``'s folder with a run in it, finished or
+    not (:func:`ensure_trained` would read or resume it rather than start one)."""
+    config = run_config(name, preset_name, seed, **changes)
+    return (run_folder(name, preset_name, runs_dir, seed, config) / "config.json").is_file()
 
 
 def ensure_trained(
