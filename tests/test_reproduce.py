@@ -289,6 +289,37 @@ def test_regrasp_curves_and_extensions_write_their_files(tmp_path):
     assert "channels" not in again and list(again["unseen"]) == ["mug-isolation"]  # without keep_cells
 
 
+def test_curves_table_gives_each_seeds_minutes_and_names_mixed_machines():
+    from pydesc.reproduce.curves import curves_markdown
+
+    def curve(minutes, machines):
+        return {
+            "seeds": [0, 1],
+            "train_seconds": [60.0 * m for m in minutes],
+            "trained_on": machines,
+            "epsilon": [1.0, 0.5],
+            "probe_success": [[0.5, 1.0], [0.5, 0.5]],
+            "train_success": [[0.0, 0.5], [0.0, 1.0]],
+        }
+
+    document = {
+        "preset": "laptop",
+        "curves": {
+            "bottle-isolation": curve([12.5, 13.0], [["fast"], ["fast"]]),
+            "mug-clutter": curve([69.3, 17.2], [[], ["fast"]]),
+        },
+    }
+    md = curves_markdown(document)
+    # Seed times stay apart (a mean of 69.3 and 17.2 would hide that one seed ran 4x slower).
+    assert "| mug-clutter | 0, 1 | 2 | 69.3, 17.2 | 0.75 ± 0.25 (round 1) | 0.75 ± 0.25 | 0.75 |" in md
+    assert "| bottle-isolation | 0, 1 | 2 | 12.5, 13.0 |" in md
+    assert (
+        "Seeds of one run trained on different machines: "
+        "mug-clutter seed 0 on unknown machine, seed 1 on fast." in md
+    )
+    assert "bottle-isolation seed" not in md
+
+
 def test_table1_keep_cells_carries_over_the_rows_not_produced_now(tmp_path):
     kwargs = dict(
         categories=["bottle"],

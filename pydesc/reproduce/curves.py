@@ -153,7 +153,7 @@ def curves_markdown(document: dict[str, Any]) -> str:
         f"Learning curves, preset `{document['preset']}`: greedy probe success per round "
         "(mean ± std over the seeds).",
         "",
-        "| run | seeds | rounds | training (min, mean) | best probe (first round with it) | last probe "
+        "| run | seeds | rounds | training (min, per seed) | best probe (first round with it) | last probe "
         "| last ε-greedy training success |",
         "|---|---|---|---|---|---|---|",
     ]
@@ -164,9 +164,15 @@ def curves_markdown(document: dict[str, Any]) -> str:
         best = int(mean.argmax())
         lines.append(
             f"| {name} | {', '.join(map(str, c['seeds']))} | {probe.shape[1]} | "
-            f"{np.mean(c['train_seconds']) / 60:.1f} | {mean[best]:.2f} ± {std[best]:.2f} (round {best}) | "
+            f"{', '.join(f'{t / 60:.1f}' for t in c['train_seconds'])} | "
+            f"{mean[best]:.2f} ± {std[best]:.2f} (round {best}) | "
             f"{mean[-1]:.2f} ± {std[-1]:.2f} | {train.mean(0)[-1]:.2f} |"
         )
+    # Per-seed minutes, not a mean: seeds trained on machines of different speed (or beside other
+    # jobs) do not average into a meaningful time, so the machines are named where they differ.
+    mixed = _mixed_machines(document)
+    if mixed:
+        lines += ["", "Seeds of one run trained on different machines: " + "; ".join(mixed) + "."]
     carried = list(document.get("carried_over", [])) + [
         f"{name} seed{'s' if len(seeds) > 1 else ''} {', '.join(map(str, seeds))}"
         for name, seeds in document.get("carried_seeds", {}).items()
@@ -174,6 +180,16 @@ def curves_markdown(document: dict[str, Any]) -> str:
     if carried:
         lines += ["", "Carried over from an earlier call: " + ", ".join(carried) + "."]
     return "\n".join(lines)
+
+
+def _mixed_machines(document: dict[str, Any]) -> list[str]:
+    """For each run whose seeds were not all trained on one machine: which seed ran where."""
+    mixed = []
+    for name, c in document["curves"].items():
+        machines = [" + ".join(m) if m else "unknown machine" for m in c.get("trained_on", [])]
+        if len(set(machines)) > 1:
+            mixed.append(f"{name} " + ", ".join(f"seed {s} on {m}" for s, m in zip(c["seeds"], machines)))
+    return mixed
 
 
 def _category(name: str) -> str:
