@@ -157,6 +157,8 @@ def curves_markdown(document: dict[str, Any]) -> str:
         "| last ε-greedy training success |",
         "|---|---|---|---|---|---|---|",
     ]
+    # Per-seed minutes, not a mean: seeds trained on machines of different speed (or beside other
+    # jobs) do not average into a meaningful time, so the machines are named where they differ.
     for name, c in document["curves"].items():
         probe = np.asarray(c["probe_success"], float)
         train = np.asarray(c["train_success"], float)
@@ -168,8 +170,6 @@ def curves_markdown(document: dict[str, Any]) -> str:
             f"{mean[best]:.2f} ± {std[best]:.2f} (round {best}) | "
             f"{mean[-1]:.2f} ± {std[-1]:.2f} | {train.mean(0)[-1]:.2f} |"
         )
-    # Per-seed minutes, not a mean: seeds trained on machines of different speed (or beside other
-    # jobs) do not average into a meaningful time, so the machines are named where they differ.
     mixed = _mixed_machines(document)
     if mixed:
         lines += ["", "Seeds of one run trained on different machines: " + "; ".join(mixed) + "."]
@@ -186,6 +186,7 @@ def _mixed_machines(document: dict[str, Any]) -> list[str]:
     """For each run whose seeds were not all trained on one machine: which seed ran where."""
     mixed = []
     for name, c in document["curves"].items():
+        # .get: a run kept from a document written before machines were recorded has no trained_on.
         machines = [" + ".join(m) if m else "unknown machine" for m in c.get("trained_on", [])]
         if len(set(machines)) > 1:
             mixed.append(f"{name} " + ", ".join(f"seed {s} on {m}" for s, m in zip(c["seeds"], machines)))
