@@ -35,8 +35,10 @@ from regrasp_choices import choices, print_summary  # noqa: E402
 
 
 def env_overrides(run_dir: Path) -> tuple[str, dict[str, Any]]:
-    """The run's environment id and its test-split, ``static`` overrides (its env settings and
-    descriptor)."""
+    """The run's environment id and its test-split, ``static`` overrides: its env settings but
+    the training-only ones (:meth:`~pydesc.learn.config.TrainConfig.test_env`: a multi-step run
+    is tested with the paper's 200 candidate samples, not its training 100, as its
+    ``pydesc reproduce`` cell is) and its descriptor."""
     from pydesc.geometry import DescriptorConfig
     from pydesc.learn.config import ConfigError, TrainConfig
 
@@ -45,7 +47,7 @@ def env_overrides(run_dir: Path) -> tuple[str, dict[str, Any]]:
     except ConfigError as exc:
         raise SystemExit(f"{run_dir}: not a run folder ({exc})") from None
     descriptor = DescriptorConfig(volume=config.descriptor_volume, unknown_space=config.unknown_space)  # type: ignore[arg-type]
-    return config.env_id, {**config.env, "split": "test", "place_mode": "static", "descriptor": descriptor}
+    return config.env_id, {**config.test_env(), "place_mode": "static", "descriptor": descriptor}
 
 
 def checkpoint_policies(run_dir: Path, multi_step: bool, channels: int) -> list:

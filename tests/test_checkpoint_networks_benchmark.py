@@ -48,6 +48,20 @@ def test_the_last_and_the_best_network_of_a_run_play_the_same_episodes(tmp_path)
     assert result["last round 0"] == result["best round 0"]
 
 
+def test_a_run_is_played_with_the_candidate_budget_of_its_reproduce_cell(tmp_path):
+    """The tiny run trains with 30 samples per sensing; the benchmark tests it with the
+    scenario's (the paper's) count, as ``pydesc reproduce`` does, not with the training 30."""
+    bench = load_benchmark("checkpoint_networks")
+    run = tmp_path / "run"
+    run.mkdir()
+    cfg = preset("tiny", "multi-step-isolation", env={"category": "mug", "n_samples": 30})
+    (run / "config.json").write_text(json.dumps(cfg.to_dict()))
+    env_id, overrides = bench.env_overrides(run)
+    assert env_id == "multi-step-isolation"
+    assert "n_samples" not in overrides
+    assert (overrides["split"], overrides["place_mode"], overrides["category"]) == ("test", "static", "mug")
+
+
 def test_a_two_step_run_gets_a_cell_per_network_on_the_same_scenes(tmp_path):
     bench = load_benchmark("checkpoint_networks")
     run = _finished_tiny_run(tmp_path / "run", "two-step-isolation", "bottle")

@@ -181,6 +181,26 @@ def test_the_adam_presets_that_reset_lr_each_round_start_it_with_fresh_moments()
     assert not preset("paper", "multi-step-isolation").fresh_optimizer_each_round
 
 
+def test_a_run_is_tested_without_its_training_only_env_settings():
+    """The multi-step laptop preset samples 100 candidates per sensing to train faster; its
+    network is tested with the paper's 200 (2026-12-25: a benchmark that tested with the training
+    100 scored one regrasp network 254 / 300 against its cell's 268 on the same scenes). The
+    settings that define the task — category, sensor aim, place checks — stay."""
+    multi = preset("laptop", "multi-step-isolation")
+    assert multi.env["n_samples"] == 100
+    test = multi.test_env()
+    assert "n_samples" not in test and test["split"] == "test"
+    assert test["category"] == multi.env["category"]
+    assert all(test[k] == multi.env[k] for k in ("temporary_upright", "static_box_walls") if k in multi.env)
+    aimed = preset(
+        "laptop",
+        "two-step-isolation",
+        env={"category": "bottle", "camera_target_z": 0.08, "shaped_reward": True, "n_samples": 50},
+    )
+    assert aimed.test_env() == {"category": "bottle", "camera_target_z": 0.08, "split": "test"}
+    assert aimed.env["n_samples"] == 50  # the run's own config is untouched
+
+
 def test_epsilon_schedule_of_the_paper_presets():
     two = preset("paper")
     assert [two.epsilon(r) for r in (0, 1, 2)] == [1.0, 0.95, 0.9]

@@ -50,6 +50,12 @@ ENV_OVERRIDE_KEYS = frozenset(
     {"category", "split", "grasp_mode", "place_mode", "n_samples", "shaped_reward", "camera_target_z"}
     | MULTI_STEP_ENV_KEYS
 )
+# Of those, the ones that change how a run learns, not the task it learns: a smaller candidate
+# budget per sensing (the multi-step preset samples 100 in training, the paper's 200 at test) and
+# a shaped reward. A trained network is tested without them (TrainConfig.test_env), as
+# `pydesc reproduce` tests it; a test with the training budget plays other candidates on the same
+# scenes (2026-12-25: 254 against the cell's 268 of 300 for one regrasp network).
+TRAINING_ONLY_ENV_KEYS = frozenset({"n_samples", "shaped_reward"})
 
 
 class ConfigError(ValueError):
@@ -315,6 +321,13 @@ class TrainConfig:
     @property
     def channels(self) -> int:
         return 15 if self.unknown_space else 12
+
+    def test_env(self) -> dict[str, Any]:
+        """The environment overrides a test of this run's network keeps: its env settings
+        (category, sensor aim, place checks, ...) without :data:`TRAINING_ONLY_ENV_KEYS`, on the
+        test split. Place mode and descriptor are the caller's."""
+        kept = {k: v for k, v in self.env.items() if k not in TRAINING_ONLY_ENV_KEYS}
+        return {**kept, "split": "test"}
 
     def epsilon(self, round_index: int) -> float:
         """ε of round ``round_index`` (0-based): linear decay to the floor, 0 in the last rounds."""

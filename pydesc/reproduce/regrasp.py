@@ -58,8 +58,10 @@ def reproduce_regrasp(
     if temporary_labels is not None:
         changes["temporary_labels"] = temporary_labels
     run = ensure_trained(run_name, preset_name, runs_dir, seed=train_seed, progress=progress, **changes)
-    # Tested under the place checks it was trained under (the paper's, unless the preset says).
-    checks = {k: run.config.env[k] for k in MULTI_STEP_CHECKS if k in run.config.env}
+    # Tested in the environment it was trained in (the paper's place checks, unless the preset
+    # says), less its training-only settings: the paper's 200 candidate samples, not training's 100.
+    test_env = {**run.config.test_env(), "place_mode": place_mode}
+    checks = {k: test_env[k] for k in MULTI_STEP_CHECKS if k in test_env}
     # ... and with the descriptors it was trained on (given only when not the default, so the
     # standard run's saved episodes stay valid).
     descriptor = spec.descriptor()
@@ -72,10 +74,7 @@ def reproduce_regrasp(
         episodes=episodes,
         seed=seed,
         progress=progress,
-        category="mug",
-        split="test",
-        place_mode=place_mode,
-        **checks,
+        **test_env,
         **overrides,
     )
     metrics = read_metrics(run.run_dir)
